@@ -1,0 +1,1 @@
+//! Generated models. Regenerate with `cargo xtask codegen`.

@@ -1,0 +1,9 @@
+//! Runtime for generated neuromusculoskeletal models.
+//!
+//! The generated code in `generated/` implements [`system::System`]; everything else here
+//! works on any system: integrators, the sparse solve of `M u' = F`, and the numeric recursive
+//! rigid-body algorithms that serve as an independent oracle and for inverse dynamics.
+//! This crate never depends on `modelc`.
+
+pub mod system;
+pub mod tree;

@@ -1,0 +1,110 @@
+//! The interface every generated model implements, and the mutable data that goes with it.
+//!
+//! As in MuJoCo's split of `mjModel` from `mjData`: a [`System`] is immutable (its constants
+//! are baked into the generated code), while [`Data`] holds the state, the inputs, the outputs
+//! of each stage and the scratch, all allocated once by [`Data::new`].
+//!
+//! Slice arguments must have the lengths the method documents (`n_q`, `n_q * n_q`,
+//! `n_points`, ...). The lengths are a programming contract, checked once at the top of each
+//! generated method; user input is checked before it gets here.
+
+use crate::tree::{Mat3, Vec3};
+
+/// Pose of a body frame in the ground frame.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Pose {
+    /// Maps body-frame vectors to ground-frame vectors, row-major.
+    pub rotation: Mat3,
+    /// Body frame origin in the ground frame (m).
+    pub origin: Vec3,
+}
+
+/// Kinetic and potential energy (J). Potential energy is `-m g · r_com`, zero at the origin.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Energy {
+    pub kinetic: f64,
+    pub potential: f64,
+}
+
+impl Energy {
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential
+    }
+}
+
+/// Equations of motion `M(q) u' = F(q, u, loads)`, `q' = G(q, u)` of one model, with its
+/// kinematic outputs. Implemented by each generated module.
+pub trait System: Sync {
+    /// Model name (`[model] name`).
+    fn name(&self) -> &'static str;
+    /// Model file the code was generated from, relative to the workspace root.
+    fn source_file(&self) -> &'static str;
+    /// Coordinate names; their index is the coordinate and speed index.
+    fn coordinate_names(&self) -> &'static [&'static str];
+    /// Number of coordinates `n_q` (= number of speeds).
+    fn n_q(&self) -> usize {
+        self.coordinate_names().len()
+    }
+    /// For each coordinate, the nearest ancestor coordinate in the tree (Featherstone's λ),
+    /// or `None` for a coordinate next to the ground. Always `λ(i) < i`.
+    fn coordinate_parents(&self) -> &'static [Option<usize>];
+    /// Body names, in model order.
+    fn body_names(&self) -> &'static [&'static str];
+    /// Named point names, in model order.
+    fn point_names(&self) -> &'static [&'static str];
+    /// Indices (into `point_names`) of the points that take applied forces, in the order of
+    /// the `point_forces` argument of [`System::forcing`].
+    fn force_points(&self) -> &'static [usize];
+    /// Total mass (kg).
+    fn total_mass(&self) -> f64;
+
+    /// Generalised mass matrix, row-major `n_q × n_q`, symmetric.
+    fn mass_matrix(&self, q: &[f64], m: &mut [f64]);
+    /// Right-hand side `F` of `M u' = F`: gravity, velocity-product terms, the generalised
+    /// forces `tau` (one per coordinate) and the forces `point_forces` (ground frame, one per
+    /// force point).
+    fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[Vec3], f: &mut [f64]);
+    /// Kinematic differential equations `q' = G(q, u)`.
+    fn coordinate_rates(&self, q: &[f64], u: &[f64], qdot: &mut [f64]) {
+        let _ = q;
+        qdot.copy_from_slice(u);
+    }
+    /// Poses of every body frame in the ground frame.
+    fn body_poses(&self, q: &[f64], poses: &mut [Pose]);
+    /// Ground-frame positions of every named point.
+    fn point_positions(&self, q: &[f64], positions: &mut [Vec3]);
+    /// Ground-frame velocities of every named point.
+    fn point_velocities(&self, q: &[f64], u: &[f64], velocities: &mut [Vec3]);
+    /// Kinetic and potential energy.
+    fn energy(&self, q: &[f64], u: &[f64]) -> Energy;
+    /// Whole-body centre of mass in the ground frame.
+    fn center_of_mass(&self, q: &[f64]) -> Vec3;
+}
+
+/// Reinterpret a slice as a fixed-size array reference, checking the length once.
+///
+/// # Panics
+/// If `s.len() != N`: a broken caller contract, never user input.
+#[inline(always)]
+pub fn fixed<const N: usize>(s: &[f64]) -> &[f64; N] {
+    match s.try_into() {
+        Ok(a) => a,
+        Err(_) => length_mismatch(s.len(), N),
+    }
+}
+
+/// Mutable version of [`fixed`].
+#[inline(always)]
+pub fn fixed_mut<const N: usize>(s: &mut [f64]) -> &mut [f64; N] {
+    let len = s.len();
+    match s.try_into() {
+        Ok(a) => a,
+        Err(_) => length_mismatch(len, N),
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn length_mismatch(got: usize, expected: usize) -> ! {
+    panic!("slice of length {got} passed where the model needs {expected}")
+}

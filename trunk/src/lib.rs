@@ -1,0 +1,1 @@
+//! Trunk kinematics toolkit.
