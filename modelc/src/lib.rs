@@ -4,3 +4,5 @@
 //! [`runtime::tree::Tree`]; [`expr`] is the hash-consed symbolic expression arena;
 //! [`kane`] derives the equations of motion by Kane's method into that arena; [`emit`]
 //! turns them into formatted Rust source.
+
+pub mod expr;
