@@ -86,7 +86,7 @@ pub trait System: Sync {
 /// # Panics
 /// If `s.len() != N`: a broken caller contract, never user input.
 #[inline(always)]
-pub fn fixed<const N: usize>(s: &[f64]) -> &[f64; N] {
+pub fn fixed<T, const N: usize>(s: &[T]) -> &[T; N] {
     match s.try_into() {
         Ok(a) => a,
         Err(_) => length_mismatch(s.len(), N),
@@ -95,7 +95,7 @@ pub fn fixed<const N: usize>(s: &[f64]) -> &[f64; N] {
 
 /// Mutable version of [`fixed`].
 #[inline(always)]
-pub fn fixed_mut<const N: usize>(s: &mut [f64]) -> &mut [f64; N] {
+pub fn fixed_mut<T, const N: usize>(s: &mut [T]) -> &mut [T; N] {
     let len = s.len();
     match s.try_into() {
         Ok(a) => a,
