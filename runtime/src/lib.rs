@@ -5,5 +5,9 @@
 //! rigid-body algorithms that serve as an independent oracle and for inverse dynamics.
 //! This crate never depends on `modelc`.
 
+pub mod dynamics;
+pub mod integrate;
+pub mod rbd;
+pub mod solve;
 pub mod system;
 pub mod tree;

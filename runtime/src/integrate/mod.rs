@@ -1,0 +1,85 @@
+//! Ordinary differential equation integrators: classical fixed-step Runge-Kutta ([`Rk4`]) and
+//! adaptive Dormand-Prince 5(4) with dense output ([`DormandPrince`]).
+//!
+//! Both allocate their stage storage once, in `new(dim)`, and never again per step. A model
+//! implements [`Ode`]; its `derivative` may fail with an [`OdeError`] (for example a singular
+//! mass matrix), which the integrators pass on without losing the last good state.
+
+mod dopri5;
+mod rk4;
+
+pub use dopri5::DormandPrince;
+pub use rk4::Rk4;
+
+/// A first-order system `x' = f(t, x)` of fixed dimension.
+pub trait Ode {
+    /// Number of state components.
+    fn dim(&self) -> usize;
+    /// Write `f(t, x)` into `dxdt` (`x.len() == dxdt.len() == self.dim()`).
+    fn derivative(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), OdeError>;
+}
+
+impl<T: Ode + ?Sized> Ode for &mut T {
+    fn dim(&self) -> usize {
+        (**self).dim()
+    }
+    fn derivative(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), OdeError> {
+        (**self).derivative(t, x, dxdt)
+    }
+}
+
+/// A model's report that it cannot evaluate its derivative at the given state.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct OdeError {
+    pub message: String,
+}
+
+impl OdeError {
+    pub fn new(message: impl Into<String>) -> Self {
+        OdeError {
+            message: message.into(),
+        }
+    }
+}
+
+/// Why an adaptive integration stopped before its end time. In every case the state passed
+/// to the integrator holds the last accepted state, at the time `t` the variant reports.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum IntegrateError {
+    /// The step size the error control asks for fell below `h_min`, or below what the
+    /// floating-point resolution of `t` allows.
+    #[error("step size underflow at t = {t}: step {h:e} is too small")]
+    StepSizeUnderflow { t: f64, h: f64 },
+    /// Every trial step from the last good state, down to the minimum step size, produced
+    /// non-finite values in these state components (or the state itself, or its derivative,
+    /// is not finite at `t`).
+    #[error("non-finite state at t = {t} in component(s) {indices:?}")]
+    NonFinite { t: f64, indices: Vec<usize> },
+    /// The model's derivative failed during a step starting at `t`.
+    #[error("model error in the step from t = {t}: {source}")]
+    Ode { t: f64, source: OdeError },
+    /// `max_steps` step attempts did not reach the end time.
+    #[error("more than {max_steps} steps taken, stopped at t = {t}")]
+    TooManySteps { t: f64, max_steps: usize },
+    /// The request itself is invalid (dimensions, times, tolerances).
+    #[error("invalid integration request: {message}")]
+    InvalidInput { message: String },
+}
+
+/// Counters of one adaptive integration.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IntegrationStats {
+    /// Accepted steps.
+    pub accepted: usize,
+    /// Rejected step attempts (error too large or non-finite values).
+    pub rejected: usize,
+    /// Derivative evaluations.
+    pub evaluations: usize,
+    /// Time of the returned state.
+    pub t_end: f64,
+    /// Whether the observer stopped the integration before the end time.
+    pub stopped_early: bool,
+    /// Size of the last accepted step (0 if none), a good `h_init` for a continuation.
+    pub last_step: f64,
+}
