@@ -5,4 +5,89 @@
 //! [`kane`] derives the equations of motion by Kane's method into that arena; [`emit`]
 //! turns them into formatted Rust source.
 
+pub mod emit;
 pub mod expr;
+pub mod kane;
+pub mod model;
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+/// A compiled model: the generated module's source and statistics.
+pub struct Compiled {
+    /// Model name (module name under `generated/src/`).
+    pub name: String,
+    /// Formatted Rust source of the generated module.
+    pub source: String,
+    /// Operation counts per generated function.
+    pub stats: emit::EmitStats,
+}
+
+/// Compiles one model file's text: parse and validate, lower, derive by Kane's method, emit,
+/// format. `file_name` is how the model is named in diagnostics and in the generated header
+/// (e.g. `models/pendulum.toml`).
+pub fn compile(source: &str, file_name: &str) -> Result<Compiled, model::Diagnostics> {
+    let model = model::parse(source, file_name)?;
+    let tree = model.tree();
+    let equations = kane::derive(&tree);
+    let origin = emit::Origin {
+        name: model.name().to_string(),
+        source_file: file_name.to_string(),
+        description: model.description().map(str::to_string),
+    };
+    let (text, stats) = emit::emit(&tree, &equations, &origin);
+    let text = separate_items(&text);
+    Ok(Compiled {
+        name: origin.name,
+        source: rustfmt(&text).unwrap_or(text),
+        stats,
+    })
+}
+
+/// Puts a blank line before every top-level item and its doc comment (prettyplease keeps
+/// items back to back).
+fn separate_items(text: &str) -> String {
+    let mut out = String::with_capacity(text.len() + 4096);
+    let mut previous = "";
+    for line in text.lines() {
+        let starts_item = !line.starts_with(' ')
+            && !line.starts_with('}')
+            && !line.starts_with(')')
+            && !line.is_empty()
+            && !line.starts_with("//!")
+            && !line.starts_with("#![");
+        let previous_open = previous.is_empty()
+            || previous.starts_with("///")
+            || previous.starts_with("#[")
+            || previous.starts_with("//!");
+        if starts_item && !previous_open {
+            out.push('\n');
+        }
+        out.push_str(line);
+        out.push('\n');
+        previous = line;
+    }
+    out
+}
+
+/// Formats with `rustfmt` when it is installed, so that generated files pass `cargo fmt
+/// --check`; `None` if it is not available or fails (the prettyplease output is kept).
+pub fn rustfmt(text: &str) -> Option<String> {
+    let mut child = Command::new("rustfmt")
+        .args(["--edition", "2021", "--emit", "stdout", "--quiet"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .ok()?;
+    let mut stdin = child.stdin.take()?;
+    let input = text.to_string();
+    let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
+    let output = child.wait_with_output().ok()?;
+    writer.join().ok()?.ok()?;
+    if output.status.success() {
+        String::from_utf8(output.stdout).ok()
+    } else {
+        None
+    }
+}

@@ -1,0 +1,401 @@
+//! Code generation: [`Equations`] to one formatted Rust module per model.
+//!
+//! Each generated function is straight-line code over fixed-size arrays (no allocation, no
+//! loops, constant indices so no bounds checks), computing only the expressions its outputs
+//! reach. The module also implements [`runtime::system::System`] so that generic code (the
+//! CLI, integrators, tests) can drive any model.
+
+mod straight_line;
+
+use crate::expr::{Graph, Id, Var};
+use crate::kane::Equations;
+use proc_macro2::Literal;
+use proc_macro2::TokenStream;
+use quote::{format_ident, quote};
+use runtime::tree::Tree;
+use straight_line::{float, ident, straight_line, Bindings, StraightLine};
+
+/// What the header of a generated file says about its origin.
+#[derive(Clone, Debug)]
+pub struct Origin {
+    /// Model name, the module name.
+    pub name: String,
+    /// Model file, relative to the workspace root (e.g. `models/pendulum.toml`).
+    pub source_file: String,
+    /// One-line description.
+    pub description: Option<String>,
+}
+
+/// Statistics of one generated module.
+#[derive(Clone, Debug, Default)]
+pub struct EmitStats {
+    /// Arithmetic operations per generated function.
+    pub operations: Vec<(&'static str, usize)>,
+}
+
+/// The generated module's source text, formatted, and its statistics.
+pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats) {
+    let n = eqs.n_q;
+    let names = InputNames::new(tree, eqs);
+    let mut stats = EmitStats::default();
+    let mut section = |label: &'static str, roots: &[Id]| {
+        let sl = straight_line(&eqs.graph, roots, &names);
+        stats.operations.push((label, sl.operations));
+        sl
+    };
+
+    let mass = section("mass_matrix", &eqs.mass_matrix);
+    let forcing = section("forcing", &eqs.forcing);
+    let pose_roots: Vec<Id> = eqs
+        .body_rotation
+        .iter()
+        .zip(&eqs.body_origin)
+        .flat_map(|(r, o)| {
+            r.iter()
+                .flatten()
+                .chain(o.iter())
+                .copied()
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let poses = section("body_poses", &pose_roots);
+    let pos_roots: Vec<Id> = eqs.point_position.iter().flatten().copied().collect();
+    let positions = section("point_positions", &pos_roots);
+    let vel_roots: Vec<Id> = eqs.point_velocity.iter().flatten().copied().collect();
+    let velocities = section("point_velocities", &vel_roots);
+    let energy = section("energy", &[eqs.kinetic_energy, eqs.potential_energy]);
+    let com = section("center_of_mass", &eqs.center_of_mass);
+
+    let (n_bodies, n_points) = (tree.bodies.len(), tree.points.len());
+    let (n_bodies_lit, n_points_lit, n_lit) = (int(n_bodies), int(n_points), int(n));
+    let force_points = tree.force_points();
+    let n_force = int(force_points.len());
+    let nn = int(n * n);
+    let force_points = force_points.iter().map(|&i| int(i));
+
+    let coordinate_names = tree.coordinates.iter().map(|s| s.as_str());
+    let body_names = tree.bodies.iter().map(|b| b.name.as_str());
+    let point_names = tree.points.iter().map(|p| p.name.as_str());
+    let parents = runtime_coordinate_parents(tree)
+        .into_iter()
+        .map(|p| match p {
+            Some(i) => {
+                let i = int(i);
+                quote!(Some(#i))
+            }
+            None => quote!(None),
+        });
+    let total_mass = float(tree.total_mass());
+    let struct_name = format_ident!("{}", camel_case(&origin.name));
+    let model_name = &origin.name;
+    let source_file = &origin.source_file;
+
+    let mass_body = assign_flat(&mass, quote!(m));
+    let forcing_body = assign_flat(&forcing, quote!(f));
+    let poses_body = {
+        let StraightLine {
+            statements, roots, ..
+        } = &poses;
+        let writes = (0..n_bodies).map(|b| {
+            let r = &roots[b * 12..b * 12 + 9];
+            let o = &roots[b * 12 + 9..b * 12 + 12];
+            let (r0, r1, r2) = (&r[0..3], &r[3..6], &r[6..9]);
+            let b = int(b);
+            quote! {
+                poses[#b] = Pose {
+                    rotation: [[#(#r0),*], [#(#r1),*], [#(#r2),*]],
+                    origin: [#(#o),*],
+                };
+            }
+        });
+        quote!(#(#statements)* #(#writes)*)
+    };
+    let positions_body = assign_vec3(&positions, quote!(out), n_points);
+    let velocities_body = assign_vec3(&velocities, quote!(out), n_points);
+    let energy_body = {
+        let StraightLine {
+            statements, roots, ..
+        } = &energy;
+        let (k, p) = (&roots[0], &roots[1]);
+        quote!(#(#statements)* Energy { kinetic: #k, potential: #p })
+    };
+    let com_body = {
+        let StraightLine {
+            statements, roots, ..
+        } = &com;
+        quote!(#(#statements)* [#(#roots),*])
+    };
+
+    let tokens = quote! {
+        use runtime::system::{fixed, fixed_mut, Energy, Pose, System};
+
+        /// Number of coordinates (and of generalised speeds).
+        pub const N_Q: usize = #n_lit;
+        /// Number of bodies.
+        pub const N_BODIES: usize = #n_bodies_lit;
+        /// Number of named points.
+        pub const N_POINTS: usize = #n_points_lit;
+        /// Number of points that take applied forces.
+        pub const N_FORCE_POINTS: usize = #n_force;
+        /// Coordinate names, in state order.
+        pub const COORDINATES: [&str; N_Q] = [#(#coordinate_names),*];
+        /// Nearest ancestor coordinate of each coordinate (Featherstone's λ).
+        pub const COORDINATE_PARENTS: [Option<usize>; N_Q] = [#(#parents),*];
+        /// Body names.
+        pub const BODIES: [&str; N_BODIES] = [#(#body_names),*];
+        /// Named points.
+        pub const POINTS: [&str; N_POINTS] = [#(#point_names),*];
+        /// Indices into [`POINTS`] of the points that take applied forces.
+        pub const FORCE_POINTS: [usize; N_FORCE_POINTS] = [#(#force_points),*];
+        /// Total mass (kg).
+        pub const TOTAL_MASS: f64 = #total_mass;
+
+        /// Generalised mass matrix `M(q)`, row-major.
+        pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; #nn]) {
+            #mass_body
+        }
+
+        /// Forcing `F(q, u, τ, f)` of `M u' = F`: gravity, velocity products, generalised
+        /// forces `tau` and ground-frame forces at the force points.
+        pub fn forcing(
+            q: &[f64; N_Q],
+            u: &[f64; N_Q],
+            tau: &[f64; N_Q],
+            point_forces: &[[f64; 3]; N_FORCE_POINTS],
+            f: &mut [f64; N_Q],
+        ) {
+            #forcing_body
+        }
+
+        /// Pose of every body frame in the ground frame.
+        pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
+            #poses_body
+        }
+
+        /// Ground-frame position of every named point.
+        pub fn point_positions(q: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
+            #positions_body
+        }
+
+        /// Ground-frame velocity of every named point.
+        pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
+            #velocities_body
+        }
+
+        /// Kinetic and potential energy.
+        pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
+            #energy_body
+        }
+
+        /// Whole-body centre of mass, ground frame.
+        pub fn center_of_mass(q: &[f64; N_Q]) -> [f64; 3] {
+            #com_body
+        }
+
+        /// The model as a [`System`].
+        #[derive(Clone, Copy, Debug, Default)]
+        pub struct #struct_name;
+
+        impl System for #struct_name {
+            fn name(&self) -> &'static str {
+                #model_name
+            }
+            fn source_file(&self) -> &'static str {
+                #source_file
+            }
+            fn coordinate_names(&self) -> &'static [&'static str] {
+                &COORDINATES
+            }
+            fn coordinate_parents(&self) -> &'static [Option<usize>] {
+                &COORDINATE_PARENTS
+            }
+            fn body_names(&self) -> &'static [&'static str] {
+                &BODIES
+            }
+            fn point_names(&self) -> &'static [&'static str] {
+                &POINTS
+            }
+            fn force_points(&self) -> &'static [usize] {
+                &FORCE_POINTS
+            }
+            fn total_mass(&self) -> f64 {
+                TOTAL_MASS
+            }
+            fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
+                mass_matrix(fixed(q), fixed_mut(m))
+            }
+            fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[[f64; 3]], f: &mut [f64]) {
+                forcing(fixed(q), fixed(u), fixed(tau), fixed(point_forces), fixed_mut(f))
+            }
+            fn body_poses(&self, q: &[f64], poses: &mut [Pose]) {
+                body_poses(fixed(q), fixed_mut(poses))
+            }
+            fn point_positions(&self, q: &[f64], positions: &mut [[f64; 3]]) {
+                point_positions(fixed(q), fixed_mut(positions))
+            }
+            fn point_velocities(&self, q: &[f64], u: &[f64], velocities: &mut [[f64; 3]]) {
+                point_velocities(fixed(q), fixed(u), fixed_mut(velocities))
+            }
+            fn energy(&self, q: &[f64], u: &[f64]) -> Energy {
+                energy(fixed(q), fixed(u))
+            }
+            fn center_of_mass(&self, q: &[f64]) -> [f64; 3] {
+                center_of_mass(fixed(q))
+            }
+        }
+    };
+
+    let file: syn::File = match syn::parse2(tokens) {
+        Ok(f) => f,
+        Err(e) => panic!("modelc emitted unparsable Rust for {}: {e}", origin.name),
+    };
+    let body = prettyplease::unparse(&file);
+    let mut header = format!(
+        "//! Generated by `cargo xtask codegen` from {}. Do not edit.\n",
+        origin.source_file
+    );
+    if let Some(d) = &origin.description {
+        header.push_str(&format!("//!\n//! {}\n", d.trim()));
+    }
+    let total_ops: usize = stats.operations.iter().map(|(_, c)| c).sum();
+    header.push_str(&format!(
+        "//!\n//! {} coordinates, {} bodies, {} points ({} take forces). Equations of motion by \
+         Kane's method:\n//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. {} operations in all.\n",
+        n, n_bodies, n_points, tree.force_points().len(), total_ops
+    ));
+    header.push_str(
+        "#![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]\n\n",
+    );
+    (header + &body, stats)
+}
+
+/// An unsuffixed integer literal (`3`, not `3usize`).
+fn int(i: usize) -> Literal {
+    Literal::usize_unsuffixed(i)
+}
+
+fn assign_flat(sl: &StraightLine, target: TokenStream) -> TokenStream {
+    let StraightLine {
+        statements, roots, ..
+    } = sl;
+    let writes = roots.iter().enumerate().map(|(i, r)| {
+        let i = int(i);
+        quote!(#target[#i] = #r;)
+    });
+    quote!(#(#statements)* #(#writes)*)
+}
+
+fn assign_vec3(sl: &StraightLine, target: TokenStream, count: usize) -> TokenStream {
+    let StraightLine {
+        statements, roots, ..
+    } = sl;
+    let writes = (0..count).map(|p| {
+        let v = &roots[p * 3..p * 3 + 3];
+        let p = int(p);
+        quote!(#target[#p] = [#(#v),*];)
+    });
+    quote!(#(#statements)* #(#writes)*)
+}
+
+/// Featherstone's λ over coordinates: the nearest ancestor link that has a coordinate.
+pub fn runtime_coordinate_parents(tree: &Tree) -> Vec<Option<usize>> {
+    (0..tree.n_q())
+        .map(|k| {
+            let mut link = tree
+                .link_of_coordinate(k)
+                .and_then(|l| tree.links[l].parent);
+            while let Some(l) = link {
+                if let Some(c) = tree.links[l].joint.coordinate() {
+                    return Some(c);
+                }
+                link = tree.links[l].parent;
+            }
+            None
+        })
+        .collect()
+}
+
+/// `kudo_skeleton` → `KudoSkeleton`.
+pub fn camel_case(name: &str) -> String {
+    name.split(|c: char| !c.is_ascii_alphanumeric())
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            let mut c = s.chars();
+            match c.next() {
+                Some(f) => f.to_ascii_uppercase().to_string() + c.as_str(),
+                None => String::new(),
+            }
+        })
+        .collect()
+}
+
+/// Names and reads of the input variables of [`crate::kane::derive`].
+struct InputNames {
+    /// Per variable: (read expression, local name).
+    vars: Vec<(TokenStream, String)>,
+}
+
+impl InputNames {
+    fn new(tree: &Tree, eqs: &Equations) -> Self {
+        let graph: &Graph = &eqs.graph;
+        let mut vars = vec![(quote!(0.0), String::new()); graph.n_vars()];
+        let sanitize = |s: &str| {
+            s.chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() {
+                        c.to_ascii_lowercase()
+                    } else {
+                        '_'
+                    }
+                })
+                .collect::<String>()
+        };
+        let mut set = |id: Id, read: TokenStream, name: String| {
+            if let Some(Var(v)) = graph.as_var(id) {
+                vars[v as usize] = (read, name);
+            }
+        };
+        for (k, name) in tree.coordinates.iter().enumerate() {
+            let k_lit = int(k);
+            set(
+                eqs.inputs.q[k],
+                quote!(q[#k_lit]),
+                format!("q_{}", sanitize(name)),
+            );
+            set(
+                eqs.inputs.u[k],
+                quote!(u[#k_lit]),
+                format!("u_{}", sanitize(name)),
+            );
+            set(
+                eqs.inputs.tau[k],
+                quote!(tau[#k_lit]),
+                format!("tau_{}", sanitize(name)),
+            );
+        }
+        let force_points = tree.force_points();
+        for (j, f) in eqs.inputs.point_forces.iter().enumerate() {
+            let pname = sanitize(&tree.points[force_points[j]].name);
+            let j_lit = int(j);
+            for (c, axis) in ["x", "y", "z"].iter().enumerate() {
+                let c_lit = int(c);
+                set(
+                    f[c],
+                    quote!(point_forces[#j_lit][#c_lit]),
+                    format!("f_{pname}_{axis}"),
+                );
+            }
+        }
+        InputNames { vars }
+    }
+}
+
+impl Bindings for InputNames {
+    fn read(&self, v: Var) -> TokenStream {
+        self.vars[v.0 as usize].0.clone()
+    }
+    fn local_name(&self, v: Var) -> String {
+        let name = &self.vars[v.0 as usize].1;
+        ident(name).to_string()
+    }
+}

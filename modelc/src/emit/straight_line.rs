@@ -1,0 +1,176 @@
+//! Lowering a set of expressions to straight-line Rust: one `let` per operation, in arena order.
+
+use crate::expr::{Graph, Id, Node, Var};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+/// How the generated code reads each input variable.
+pub trait Bindings {
+    /// The expression reading variable `v` (for example `q[3]`).
+    fn read(&self, v: Var) -> TokenStream;
+    /// A readable local name for `v` (for example `q_knee_angle_r`).
+    fn local_name(&self, v: Var) -> String;
+}
+
+/// The `let` statements computing `roots`, and the expression of each root.
+pub struct StraightLine {
+    pub statements: Vec<TokenStream>,
+    pub roots: Vec<TokenStream>,
+    /// Number of arithmetic `let`s.
+    pub operations: usize,
+}
+
+/// An operation with its operands after emission-level rewriting (`a + (-b)` is `a - b`).
+#[derive(Clone, Copy)]
+enum Op {
+    Add(Id, Id),
+    Sub(Id, Id),
+    Mul(Id, Id),
+    Div(Id, Id),
+    Neg(Id),
+    Sin(Id),
+    Cos(Id),
+}
+
+fn op(graph: &Graph, id: Id) -> Option<Op> {
+    Some(match graph.node(id) {
+        Node::Const(_) | Node::Var(_) => return None,
+        Node::Add(a, b) => match (graph.node(a), graph.node(b)) {
+            (_, Node::Neg(x)) => Op::Sub(a, x),
+            (Node::Neg(x), _) => Op::Sub(b, x),
+            _ => Op::Add(a, b),
+        },
+        Node::Mul(a, b) => Op::Mul(a, b),
+        Node::Div(a, b) => Op::Div(a, b),
+        Node::Neg(a) => Op::Neg(a),
+        Node::Sin(a) => Op::Sin(a),
+        Node::Cos(a) => Op::Cos(a),
+    })
+}
+
+fn operands(o: Op) -> [Option<Id>; 2] {
+    match o {
+        Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => [Some(a), Some(b)],
+        Op::Neg(a) | Op::Sin(a) | Op::Cos(a) => [Some(a), None],
+    }
+}
+
+/// A float literal that round-trips exactly, in parentheses when negative.
+pub fn float(value: f64) -> TokenStream {
+    let lit = Literal::f64_unsuffixed(value.abs());
+    if value < 0.0 {
+        quote!((-#lit))
+    } else {
+        quote!(#lit)
+    }
+}
+
+/// Emits the computation of `roots`.
+pub fn straight_line(graph: &Graph, roots: &[Id], bindings: &dyn Bindings) -> StraightLine {
+    let n = graph.len();
+    // Liveness through the rewritten operands, from the roots down (parents have larger ids).
+    let mut live = vec![false; n];
+    for r in roots {
+        live[r.index()] = true;
+    }
+    for i in (0..n).rev() {
+        if !live[i] {
+            continue;
+        }
+        if let Some(o) = op(graph, Id::from_index(i)) {
+            for c in operands(o).into_iter().flatten() {
+                live[c.index()] = true;
+            }
+        }
+    }
+    let mut names: Vec<Option<TokenStream>> = vec![None; n];
+    let mut statements = Vec::new();
+    let mut operations = 0;
+    let mut counter = 0usize;
+    for i in 0..n {
+        if !live[i] {
+            continue;
+        }
+        let id = Id::from_index(i);
+        match graph.node(id) {
+            Node::Const(bits) => {
+                names[i] = Some(float(f64::from_bits(bits)));
+                continue;
+            }
+            Node::Var(v) => {
+                let local = ident(&bindings.local_name(v));
+                let read = bindings.read(v);
+                statements.push(quote!(let #local = #read;));
+                names[i] = Some(quote!(#local));
+                continue;
+            }
+            _ => {}
+        }
+        let Some(o) = op(graph, id) else { continue };
+        let get = |x: Id| names[x.index()].clone().unwrap_or_default();
+        let (name, value) = match o {
+            Op::Add(a, b) => (None, {
+                let (a, b) = (get(a), get(b));
+                quote!(#a + #b)
+            }),
+            Op::Sub(a, b) => (None, {
+                let (a, b) = (get(a), get(b));
+                quote!(#a - #b)
+            }),
+            Op::Mul(a, b) => (None, {
+                let (a, b) = (get(a), get(b));
+                quote!(#a * #b)
+            }),
+            Op::Div(a, b) => (None, {
+                let (a, b) = (get(a), get(b));
+                quote!(#a / #b)
+            }),
+            Op::Neg(a) => (None, {
+                let a = get(a);
+                quote!(-#a)
+            }),
+            Op::Sin(a) => (
+                graph
+                    .as_var(a)
+                    .map(|v| format!("sin_{}", bindings.local_name(v))),
+                {
+                    let a = get(a);
+                    quote!(#a.sin())
+                },
+            ),
+            Op::Cos(a) => (
+                graph
+                    .as_var(a)
+                    .map(|v| format!("cos_{}", bindings.local_name(v))),
+                {
+                    let a = get(a);
+                    quote!(#a.cos())
+                },
+            ),
+        };
+        let name = match name {
+            Some(n) => ident(&n),
+            None => {
+                counter += 1;
+                format_ident!("t{}", counter)
+            }
+        };
+        statements.push(quote!(let #name = #value;));
+        names[i] = Some(quote!(#name));
+        operations += 1;
+    }
+    let roots = roots
+        .iter()
+        .map(|r| names[r.index()].clone().unwrap_or_default())
+        .collect();
+    StraightLine {
+        statements,
+        roots,
+        operations,
+    }
+}
+
+/// An identifier, raw if it is a keyword.
+pub fn ident(name: &str) -> Ident {
+    syn::parse_str::<Ident>(name).unwrap_or_else(|_| Ident::new_raw(name, Span::call_site()))
+}
