@@ -5,9 +5,13 @@
 //! rigid-body algorithms that serve as an independent oracle and for inverse dynamics.
 //! This crate never depends on `modelc`.
 
+pub mod contact;
 pub mod dynamics;
 pub mod integrate;
+pub mod muscle;
+pub mod passive;
 pub mod rbd;
 pub mod solve;
+pub mod stimulation;
 pub mod system;
 pub mod tree;

@@ -1,0 +1,357 @@
+//! Muscle stimulation profiles of the walking simulation (thesis 6.2.1): each muscle's
+//! `STIM(t)` is given by three numbers, onset time, offset time and amplitude, repeated every
+//! cycle (a stride). The left side repeats the right side half a cycle later ("identical to,
+//! but 50 % out of phase with"): [`StimulationProfile::mirrored`].
+//!
+//! Times are in seconds within the cycle, `0 ≤ t < period`. The stimulation is on from onset
+//! to offset; when the offset is earlier than the onset the pulse wraps around the end of the
+//! cycle. `onset == offset` is never on; `offset − onset ≥ period` is always on.
+//!
+//! The thesis's profiles are rectangular. For integrators that prefer smooth inputs, a
+//! profile may have `ramp > 0`: the stimulation then rises from 0 to the amplitude over
+//! `[onset, onset + ramp]` and falls back over `[offset, offset + ramp]` along the smoothstep
+//! `3s² − 2s³`, so the pulse is C¹ and, when its duration is at least the ramp, keeps its area
+//! (`amplitude · duration`).
+//!
+//! [`parse_csv`] reads a table of named profiles (`muscle,onset_s,offset_s,amplitude`).
+
+use thiserror::Error;
+
+/// One muscle's periodic stimulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StimulationProfile {
+    /// Onset within the cycle (s).
+    pub onset: f64,
+    /// Offset within the cycle (s).
+    pub offset: f64,
+    /// Amplitude, in `[0, 1]` (values outside are clamped when evaluated).
+    pub amplitude: f64,
+    /// Cycle period (s), > 0.
+    pub period: f64,
+    /// Width of the smooth edges (s); 0 for the thesis's rectangular pulse.
+    pub ramp: f64,
+}
+
+impl StimulationProfile {
+    /// A rectangular profile (no ramp).
+    pub fn new(onset: f64, offset: f64, amplitude: f64, period: f64) -> Self {
+        StimulationProfile {
+            onset,
+            offset,
+            amplitude,
+            period,
+            ramp: 0.0,
+        }
+    }
+
+    /// Time the stimulation is on per cycle (s), in `[0, period]`.
+    pub fn duration(&self) -> f64 {
+        let d = self.offset - self.onset;
+        if d >= self.period {
+            self.period
+        } else if d < 0.0 {
+            d.rem_euclid(self.period)
+        } else {
+            d
+        }
+    }
+
+    /// The same profile half a cycle later: the left side's profile for a right-side one.
+    pub fn mirrored(&self) -> Self {
+        let half = 0.5 * self.period;
+        StimulationProfile {
+            onset: (self.onset + half).rem_euclid(self.period),
+            offset: (self.offset + half).rem_euclid(self.period),
+            ..*self
+        }
+    }
+
+    /// `STIM(t)` in `[0, 1]` at time `t` (s; any real `t`, the profile repeats). Zero for a
+    /// non-positive or non-finite period.
+    pub fn stim(&self, t: f64) -> f64 {
+        if !self.period.is_finite() || self.period <= 0.0 || !t.is_finite() {
+            return 0.0;
+        }
+        let amplitude = if self.amplitude.is_nan() {
+            0.0
+        } else {
+            self.amplitude.clamp(0.0, 1.0)
+        };
+        let d = self.duration();
+        if d >= self.period {
+            return amplitude;
+        }
+        // Time since the onset of this cycle's pulse, in [0, period).
+        let tau = (t - self.onset).rem_euclid(self.period);
+        let ramp = if self.ramp > 0.0 {
+            self.ramp.min(0.5 * self.period)
+        } else {
+            0.0
+        };
+        if ramp == 0.0 {
+            return if tau < d { amplitude } else { 0.0 };
+        }
+        // This cycle's pulse and the tail of the previous one.
+        let shape = pulse(tau, d, ramp).max(pulse(tau + self.period, d, ramp));
+        amplitude * shape
+    }
+}
+
+/// A pulse starting at 0, on for `d`, with smoothstep edges of width `ramp`, at `x ≥ 0`.
+fn pulse(x: f64, d: f64, ramp: f64) -> f64 {
+    smoothstep(x / ramp) * (1.0 - smoothstep((x - d) / ramp))
+}
+
+fn smoothstep(s: f64) -> f64 {
+    if s <= 0.0 {
+        0.0
+    } else if s >= 1.0 {
+        1.0
+    } else {
+        s * s * (3.0 - 2.0 * s)
+    }
+}
+
+/// A profile with the name of its muscle, as read from a file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedProfile {
+    /// Muscle name.
+    pub muscle: String,
+    /// The profile.
+    pub profile: StimulationProfile,
+}
+
+/// A stimulation table that could not be read.
+#[derive(Debug, Error, PartialEq)]
+pub enum StimulationError {
+    /// A line of the table is malformed.
+    #[error("{source_name}:{line}: {message}")]
+    Line {
+        /// File (or other source) name, for the message.
+        source_name: String,
+        /// 1-based line number.
+        line: usize,
+        /// What was wrong and what was expected.
+        message: String,
+    },
+    /// The cycle period is not a positive number.
+    #[error("{source_name}: cycle period must be a positive number of seconds, got {period}")]
+    Period {
+        /// File name.
+        source_name: String,
+        /// The period given.
+        period: f64,
+    },
+}
+
+/// Parse a stimulation table: one profile per line, `muscle,onset_s,offset_s,amplitude`,
+/// times in seconds within a cycle of `period` s. An optional header line starting with
+/// `muscle`, blank lines and lines starting with `#` are skipped. Every profile gets the ramp
+/// `ramp`. `source_name` names the file in error messages.
+pub fn parse_csv(
+    text: &str,
+    source_name: &str,
+    period: f64,
+    ramp: f64,
+) -> Result<Vec<NamedProfile>, StimulationError> {
+    if !period.is_finite() || period <= 0.0 {
+        return Err(StimulationError::Period {
+            source_name: source_name.to_string(),
+            period,
+        });
+    }
+    let err = |line: usize, message: String| StimulationError::Line {
+        source_name: source_name.to_string(),
+        line,
+        message,
+    };
+    let mut out: Vec<NamedProfile> = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields[0].eq_ignore_ascii_case("muscle") {
+            continue;
+        }
+        if fields.len() != 4 {
+            return Err(err(
+                line_no,
+                format!(
+                    "expected 4 comma-separated fields `muscle,onset_s,offset_s,amplitude`, found {}",
+                    fields.len()
+                ),
+            ));
+        }
+        let muscle = fields[0];
+        if muscle.is_empty() {
+            return Err(err(line_no, "empty muscle name".to_string()));
+        }
+        if out.iter().any(|p| p.muscle == muscle) {
+            return Err(err(line_no, format!("muscle `{muscle}` listed twice")));
+        }
+        let number = |col: usize, what: &str| -> Result<f64, StimulationError> {
+            match fields[col].parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(err(
+                    line_no,
+                    format!(
+                        "{what} of `{muscle}`: expected a number, found `{}`",
+                        fields[col]
+                    ),
+                )),
+            }
+        };
+        let onset = number(1, "onset_s")?;
+        let offset = number(2, "offset_s")?;
+        let amplitude = number(3, "amplitude")?;
+        for (what, t) in [("onset_s", onset), ("offset_s", offset)] {
+            if !(0.0..=period).contains(&t) {
+                return Err(err(
+                    line_no,
+                    format!("{what} of `{muscle}` is {t} s; expected a time within the cycle, 0 to {period} s"),
+                ));
+            }
+        }
+        if !(0.0..=1.0).contains(&amplitude) {
+            return Err(err(
+                line_no,
+                format!("amplitude of `{muscle}` is {amplitude}; expected 0 to 1"),
+            ));
+        }
+        out.push(NamedProfile {
+            muscle: muscle.to_string(),
+            profile: StimulationProfile {
+                onset,
+                offset,
+                amplitude,
+                period,
+                ramp,
+            },
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const STRIDE: f64 = 1.12; // two steps of 0.56 s (thesis 6.2.1)
+
+    #[test]
+    fn rectangular_pulse_and_wrap_around() {
+        let p = StimulationProfile::new(0.2, 0.5, 0.7, STRIDE);
+        assert_eq!(p.stim(0.1), 0.0);
+        assert_eq!(p.stim(0.2), 0.7);
+        assert_eq!(p.stim(0.49), 0.7);
+        assert_eq!(p.stim(0.5), 0.0);
+        // It repeats every cycle, also for negative times.
+        assert_eq!(p.stim(0.3 + 2.0 * STRIDE), 0.7);
+        assert_eq!(p.stim(0.3 - STRIDE), 0.7);
+        // Offset before onset: on across the end of the cycle.
+        let w = StimulationProfile::new(0.9, 0.1, 0.4, STRIDE);
+        assert!((w.duration() - 0.32).abs() < 1e-12);
+        for (t, on) in [
+            (0.05, true),
+            (0.95, true),
+            (1.11, true),
+            (0.1, false),
+            (0.5, false),
+        ] {
+            assert_eq!(w.stim(t), if on { 0.4 } else { 0.0 }, "t={t}");
+        }
+        // Degenerate durations, clamped amplitude, bad period.
+        assert_eq!(
+            StimulationProfile::new(0.3, 0.3, 1.0, STRIDE).stim(0.3),
+            0.0
+        );
+        let always = StimulationProfile::new(0.0, STRIDE, 1.0, STRIDE);
+        assert!((0..100).all(|i| always.stim(i as f64 * 0.037) == 1.0));
+        assert_eq!(
+            StimulationProfile::new(0.0, 0.5, 3.0, STRIDE).stim(0.1),
+            1.0
+        );
+        assert_eq!(StimulationProfile::new(0.0, 0.5, 1.0, 0.0).stim(0.1), 0.0);
+    }
+
+    #[test]
+    fn mirrored_side_is_half_a_stride_later() {
+        let right = [
+            StimulationProfile::new(0.2, 0.5, 0.7, STRIDE),
+            StimulationProfile::new(0.9, 0.1, 0.4, STRIDE),
+            StimulationProfile {
+                ramp: 0.02,
+                ..StimulationProfile::new(0.7, 0.65, 0.3, STRIDE)
+            },
+        ];
+        for r in right {
+            let l = r.mirrored();
+            assert!((l.duration() - r.duration()).abs() < 1e-12);
+            for i in 0..500 {
+                let t = i as f64 * 0.00731;
+                let lt = l.stim(t + 0.5 * STRIDE);
+                assert!((lt - r.stim(t)).abs() < 1e-12, "{r:?} t={t}");
+            }
+            // Mirroring twice is the identity (up to a whole period).
+            let twice = l.mirrored();
+            assert!((twice.onset - r.onset).abs() < 1e-12);
+            assert!((twice.offset - r.offset).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn ramped_pulse_is_continuous_and_keeps_its_area() {
+        for (onset, offset) in [(0.2, 0.5), (0.9, 0.1), (1.1, 1.05)] {
+            let p = StimulationProfile {
+                ramp: 0.03,
+                ..StimulationProfile::new(onset, offset, 0.8, STRIDE)
+            };
+            let n = 112_000;
+            let dt = STRIDE / n as f64;
+            let mut area = 0.0;
+            let mut prev = p.stim(0.0);
+            for i in 0..n {
+                let s = p.stim((i as f64 + 0.5) * dt);
+                assert!((0.0..=0.8).contains(&s));
+                // Smoothstep slope is at most 1.5·amplitude/ramp.
+                assert!((s - prev).abs() <= 1.5 * 0.8 / 0.03 * dt * 1.01 + 1e-12);
+                prev = s;
+                area += s * dt;
+            }
+            assert!(
+                (area - 0.8 * p.duration()).abs() < 1e-6,
+                "{onset}-{offset}: {area}"
+            );
+        }
+    }
+
+    #[test]
+    fn csv_table() {
+        let text = "# right side\nmuscle,onset_s,offset_s,amplitude\nGMAXI, 0.0, 0.25, 0.6\n\nVASL,1.0,0.1,0.35\n";
+        let t = parse_csv(text, "stim.csv", STRIDE, 0.0).unwrap();
+        assert_eq!(t.len(), 2);
+        assert_eq!(t[0].muscle, "GMAXI");
+        assert_eq!(
+            t[1].profile,
+            StimulationProfile::new(1.0, 0.1, 0.35, STRIDE)
+        );
+        let bad = |text: &str| {
+            parse_csv(text, "stim.csv", STRIDE, 0.0)
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            bad("GMAXI,0.1,0.2\n"),
+            "stim.csv:1: expected 4 comma-separated fields `muscle,onset_s,offset_s,amplitude`, found 3"
+        );
+        assert!(bad("\nGMAXI,0.1,x,0.5")
+            .starts_with("stim.csv:2: offset_s of `GMAXI`: expected a number"));
+        assert!(bad("GMAXI,0.1,2.0,0.5").contains("expected a time within the cycle"));
+        assert!(bad("GMAXI,0.1,0.2,1.5").contains("expected 0 to 1"));
+        assert!(bad("A,0,0.1,0.5\nA,0,0.1,0.5").contains("listed twice"));
+        assert!(parse_csv("", "s", 0.0, 0.0).is_err());
+    }
+}
