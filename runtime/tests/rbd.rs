@@ -1,4 +1,5 @@
 //! The recursive rigid-body algorithms against analytic results and against each other.
+#![allow(clippy::needless_range_loop)] // Index loops read like the formulas they check.
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! The tree-sparse LTDL factorisation against a dense Cholesky solve.
+#![allow(clippy::needless_range_loop)] // Index loops read like the formulas they check.
 
 mod common;
 

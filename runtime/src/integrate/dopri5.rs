@@ -204,6 +204,7 @@ impl DormandPrince {
     /// dense output (exact at step ends). Break stops the integration after that output, with
     /// `x` at the end of the step that contains it. On error `x` holds the last accepted
     /// state; the outputs up to it have been delivered.
+    #[allow(clippy::type_complexity)]
     pub fn integrate_to_grid<O: Ode + ?Sized>(
         &mut self,
         ode: &mut O,
@@ -277,24 +278,27 @@ impl DormandPrince {
                 "need finite t0 <= t1, got t0 = {t0}, t1 = {t1}"
             )));
         }
-        if !(self.rtol >= 0.0 && self.atol >= 0.0 && self.rtol + self.atol > 0.0)
-            || !(self.rtol.is_finite() && self.atol.is_finite())
-        {
+        let tolerance_ok = self.rtol.is_finite()
+            && self.atol.is_finite()
+            && self.rtol >= 0.0
+            && self.atol >= 0.0
+            && self.rtol + self.atol > 0.0;
+        if !tolerance_ok {
             return Err(invalid(format!(
                 "tolerances must be finite, non-negative and not both zero: rtol = {}, atol = {}",
                 self.rtol, self.atol
             )));
         }
         let h_max = self.h_max.unwrap_or(t1 - t0);
-        if !(h_max > 0.0) && t1 > t0 {
+        if (h_max.is_nan() || h_max <= 0.0) && t1 > t0 {
             return Err(invalid(format!("h_max must be positive, got {h_max}")));
         }
         if let Some(h) = self.h_init {
-            if !(h > 0.0 && h.is_finite()) {
+            if !h.is_finite() || h <= 0.0 {
                 return Err(invalid(format!("h_init must be positive, got {h}")));
             }
         }
-        if !(self.h_min >= 0.0) {
+        if self.h_min.is_nan() || self.h_min < 0.0 {
             return Err(invalid(format!(
                 "h_min must be non-negative, got {}",
                 self.h_min
@@ -311,6 +315,7 @@ impl DormandPrince {
     }
 
     /// The stepping loop; `on_accept(dense, t, x)` after every accepted step.
+    #[allow(clippy::type_complexity)]
     fn drive<O: Ode + ?Sized>(
         &mut self,
         ode: &mut O,
@@ -476,11 +481,11 @@ impl DormandPrince {
     /// Weighted RMS norm of the error estimate; non-finite if any value is.
     fn error_norm(&self, settings: &Settings, x: &[f64]) -> f64 {
         let mut sum = 0.0;
-        for i in 0..self.dim {
-            let scale = settings.atol + settings.rtol * x[i].abs().max(self.y_new[i].abs());
-            let e = self.error[i] / scale;
+        for ((&x_old, &x_new), &error) in x.iter().zip(&self.y_new).zip(&self.error) {
+            let scale = settings.atol + settings.rtol * x_old.abs().max(x_new.abs());
+            let e = error / scale;
             sum += e * e;
-            if !self.y_new[i].is_finite() {
+            if !x_new.is_finite() {
                 return f64::NAN;
             }
         }
@@ -524,14 +529,13 @@ impl DormandPrince {
         x: &[f64],
         stats: &mut IntegrationStats,
     ) -> Result<f64, IntegrateError> {
-        let n = self.dim;
         let scale = |y: f64| settings.atol + settings.rtol * y.abs();
         let mut dnf = 0.0;
         let mut dny = 0.0;
-        for i in 0..n {
-            let sk = scale(x[i]);
-            dnf += (self.k1[i] / sk).powi(2);
-            dny += (x[i] / sk).powi(2);
+        for (&xi, &fi) in x.iter().zip(&self.k1) {
+            let sk = scale(xi);
+            dnf += (fi / sk).powi(2);
+            dny += (xi / sk).powi(2);
         }
         let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
             1e-6
@@ -539,15 +543,15 @@ impl DormandPrince {
             (dny / dnf).sqrt() * 0.01
         };
         h = h.min(settings.h_max);
-        for i in 0..n {
-            self.stage[i] = x[i] + h * self.k1[i];
+        for ((stage, &xi), &fi) in self.stage.iter_mut().zip(x).zip(&self.k1) {
+            *stage = xi + h * fi;
         }
         ode.derivative(t + h, &self.stage, &mut self.k2)
             .map_err(|source| IntegrateError::Ode { t, source })?;
         stats.evaluations += 1;
         let mut der2 = 0.0;
-        for i in 0..n {
-            der2 += ((self.k2[i] - self.k1[i]) / scale(x[i])).powi(2);
+        for ((&xi, &f0), &f1) in x.iter().zip(&self.k1).zip(&self.k2) {
+            der2 += ((f1 - f0) / scale(xi)).powi(2);
         }
         let der2 = der2.sqrt() / h;
         if !der2.is_finite() {

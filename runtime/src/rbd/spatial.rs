@@ -196,7 +196,7 @@ impl SpatialInertia {
     }
 
     /// This inertia (expressed in a child frame) expressed in the parent frame: `Xᵀ I X`.
-    pub fn to_parent(&self, r: &Mat3, p: Vec3) -> Self {
+    pub fn to_parent(self, r: &Mat3, p: Vec3) -> Self {
         let h = mat_vec(r, self.first_moment);
         let mut rotational = rotate_tensor(r, &self.rotational);
         let p2 = dot3(p, p);

@@ -72,6 +72,12 @@ fn link(name: String, parent: Option<usize>, joint: LinkJoint) -> Link {
 /// (three revolute joints about random axes through two massless intermediate links). Random
 /// placements, centres of mass and inertias; one or two points per body, some taking forces.
 pub fn random_tree(rng: &mut impl Rng, n_bodies: usize, gravity: Vec3) -> Tree {
+    random_tree_with(rng, n_bodies, gravity, true)
+}
+
+/// [`random_tree`], optionally without ball chains. Without them every coordinate moves a
+/// massive link, so the mass matrix is positive definite everywhere (no gimbal lock).
+pub fn random_tree_with(rng: &mut impl Rng, n_bodies: usize, gravity: Vec3, balls: bool) -> Tree {
     let mut tree = Tree {
         name: "random".into(),
         gravity,
@@ -90,7 +96,7 @@ pub fn random_tree(rng: &mut impl Rng, n_bodies: usize, gravity: Vec3) -> Tree {
         };
         let rotation = random_rotation(rng);
         let translation = random_vector(rng, 0.5);
-        let kind = rng.gen_range(0..10);
+        let kind = rng.gen_range(0..if balls { 10 } else { 8 });
         let new_coordinate = |tree: &mut Tree, angle: bool| {
             let k = tree.coordinates.len();
             tree.coordinates.push(format!("q{k}"));
