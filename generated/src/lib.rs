@@ -2,9 +2,19 @@
 
 use runtime::system::System;
 
+pub mod chain;
+pub mod double_pendulum;
+pub mod free_body;
+pub mod pendulum;
+
 /// Every generated model.
 pub fn systems() -> &'static [&'static dyn System] {
-    &[]
+    &[
+        &chain::Chain,
+        &double_pendulum::DoublePendulum,
+        &free_body::FreeBody,
+        &pendulum::Pendulum,
+    ]
 }
 
 /// The generated model called `name`, if there is one.
