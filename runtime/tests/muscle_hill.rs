@@ -302,3 +302,27 @@ fn eccentric_branch_is_the_hyperbola_with_force_asymptote_f_asympt() {
         }
     }
 }
+
+#[test]
+fn parameter_check_names_the_bad_field() {
+    for (_, p) in muscles() {
+        assert_eq!(p.check(), Ok(()));
+    }
+    let p = muscles()[0].1;
+    let e = MuscleParams { l_slack: 0.0, ..p }.check().unwrap_err();
+    assert_eq!(e.field, "l_slack");
+    assert_eq!(
+        e.to_string(),
+        "muscle parameter `l_slack` is 0; expected a positive finite number"
+    );
+    let e = MuscleParams::from_appendix_f(100.0, 0.1, 0.1, 150.0, 5.0, 0.1).check();
+    assert_eq!(e.unwrap_err().field, "fast_twitch_fraction");
+    let e = MuscleParams::from_appendix_f(100.0, 0.1, 0.1, 50.0, 90.0, 0.1).check();
+    assert_eq!(e.unwrap_err().field, "pennation");
+    let e = MuscleParams {
+        fmax: f64::NAN,
+        ..p
+    }
+    .check();
+    assert_eq!(e.unwrap_err().field, "fmax");
+}

@@ -126,6 +126,43 @@ impl MuscleParams {
         }
     }
 
+    /// Check that the parameters describe a muscle: positive `F_max`, `L_CEopt` and
+    /// `L_slack`, pennation in `[0, 60°]`, fast-twitch fraction in `[0, 1]`, mass `≥ 0`, all
+    /// finite. The error names the first field that is not.
+    pub fn check(&self) -> Result<(), MuscleParamError> {
+        let bad = |field: &'static str, value: f64, expected: &'static str| {
+            Err(MuscleParamError {
+                field,
+                value,
+                expected,
+            })
+        };
+        let positive = "a positive finite number";
+        if !(self.fmax.is_finite() && self.fmax > 0.0) {
+            return bad("fmax", self.fmax, positive);
+        }
+        if !(self.l_ce_opt.is_finite() && self.l_ce_opt > 0.0) {
+            return bad("l_ce_opt", self.l_ce_opt, positive);
+        }
+        if !(self.l_slack.is_finite() && self.l_slack > 0.0) {
+            return bad("l_slack", self.l_slack, positive);
+        }
+        if !(0.0..=60f64.to_radians()).contains(&self.pennation) {
+            return bad("pennation", self.pennation, "0 to 60 degrees, in radians");
+        }
+        if !(0.0..=1.0).contains(&self.fast_twitch_fraction) {
+            return bad(
+                "fast_twitch_fraction",
+                self.fast_twitch_fraction,
+                "a fraction from 0 to 1",
+            );
+        }
+        if !(self.mass.is_finite() && self.mass >= 0.0) {
+            return bad("mass", self.mass, "a non-negative finite number of kg");
+        }
+        Ok(())
+    }
+
     /// `A_rel = 0.1 + 0.4·FT` (thesis 5.3.5.2; Umberger et al. 2003).
     #[inline]
     pub fn a_rel(&self) -> f64 {
@@ -151,6 +188,18 @@ impl MuscleParams {
     pub fn slack_mtu_length(&self, l_ce: f64) -> f64 {
         self.l_slack + l_ce * self.pennation.cos()
     }
+}
+
+/// A muscle parameter out of its range (see [`MuscleParams::check`]).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("muscle parameter `{field}` is {value}; expected {expected}")]
+pub struct MuscleParamError {
+    /// Field name of [`MuscleParams`].
+    pub field: &'static str,
+    /// The value found.
+    pub value: f64,
+    /// What was expected.
+    pub expected: &'static str,
 }
 
 /// Active isometric force factor `F_isom(L_CE)` of equation 5.6, relative to `F_max`,

@@ -18,7 +18,7 @@ pub use activation::{activation_rate, ACTIVATION_MIN, T_ACT, T_DEACT};
 pub use energy::{muscle_power, EnergyParams, MusclePower};
 pub use hill::{
     contraction, contraction_velocity, isometric_fibre_length, isometric_force_factor,
-    tendon_force, Contraction, MuscleParams,
+    tendon_force, Contraction, MuscleParamError, MuscleParams,
 };
 
 /// The two states of one muscle.
