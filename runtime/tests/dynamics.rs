@@ -4,14 +4,13 @@
 mod common;
 
 use std::ops::ControlFlow;
-use std::sync::Mutex;
 
 use common::*;
 use runtime::dynamics::{forward_dynamics, Data, PassiveOde};
 use runtime::integrate::DormandPrince;
 use runtime::rbd::{self, RbdWorkspace};
 use runtime::system::{Energy, Pose, System};
-use runtime::tree::{Tree, Vec3, IDENTITY};
+use runtime::tree::{Vec3, IDENTITY};
 
 const G: f64 = 9.81;
 
@@ -134,92 +133,6 @@ fn passive_pendulum_has_the_exact_large_amplitude_period() {
     assert!(outputs[0][1].abs() < 1e-7);
     assert!((outputs[1][0] - theta0).abs() < 1e-8, "{:?}", outputs[1]);
     assert!(outputs[1][1].abs() < 1e-7);
-}
-
-/// A `System` evaluated by the recursive algorithms, to run `forward_dynamics` on random trees.
-struct RbdSystem {
-    tree: Tree,
-    ws: Mutex<RbdWorkspace>,
-    names: &'static [&'static str],
-    parents: &'static [Option<usize>],
-    force_points: &'static [usize],
-}
-
-impl RbdSystem {
-    fn new(tree: Tree) -> Self {
-        let names: Vec<&'static str> = tree
-            .coordinates
-            .iter()
-            .map(|s| &*Box::leak(s.clone().into_boxed_str()))
-            .collect();
-        RbdSystem {
-            ws: Mutex::new(RbdWorkspace::new(&tree)),
-            names: Box::leak(names.into_boxed_slice()),
-            parents: Box::leak(rbd::coordinate_parents(&tree).into_boxed_slice()),
-            force_points: Box::leak(tree.force_points().into_boxed_slice()),
-            tree,
-        }
-    }
-}
-
-impl System for RbdSystem {
-    fn name(&self) -> &'static str {
-        "rbd"
-    }
-    fn source_file(&self) -> &'static str {
-        "(test)"
-    }
-    fn coordinate_names(&self) -> &'static [&'static str] {
-        self.names
-    }
-    fn coordinate_parents(&self) -> &'static [Option<usize>] {
-        self.parents
-    }
-    fn body_names(&self) -> &'static [&'static str] {
-        &[]
-    }
-    fn point_names(&self) -> &'static [&'static str] {
-        &[]
-    }
-    fn force_points(&self) -> &'static [usize] {
-        self.force_points
-    }
-    fn total_mass(&self) -> f64 {
-        self.tree.total_mass()
-    }
-    fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
-        rbd::mass_matrix(&self.tree, &mut self.ws.lock().unwrap(), q, m);
-    }
-    fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[Vec3], f: &mut [f64]) {
-        rbd::forcing(
-            &self.tree,
-            &mut self.ws.lock().unwrap(),
-            q,
-            u,
-            tau,
-            point_forces,
-            f,
-        );
-    }
-    fn body_poses(&self, q: &[f64], poses: &mut [Pose]) {
-        let mut ws = self.ws.lock().unwrap();
-        rbd::forward_kinematics(&self.tree, &mut ws, q);
-        for (pose, body) in poses.iter_mut().zip(&self.tree.bodies) {
-            *pose = ws.link_pose(body.link);
-        }
-    }
-    fn point_positions(&self, q: &[f64], positions: &mut [Vec3]) {
-        rbd::point_positions(&self.tree, &mut self.ws.lock().unwrap(), q, positions);
-    }
-    fn point_velocities(&self, q: &[f64], u: &[f64], velocities: &mut [Vec3]) {
-        rbd::point_velocities(&self.tree, &mut self.ws.lock().unwrap(), q, u, velocities);
-    }
-    fn energy(&self, q: &[f64], u: &[f64]) -> Energy {
-        rbd::energy(&self.tree, &mut self.ws.lock().unwrap(), q, u)
-    }
-    fn center_of_mass(&self, q: &[f64]) -> Vec3 {
-        rbd::center_of_mass(&self.tree, &mut self.ws.lock().unwrap(), q)
-    }
 }
 
 #[test]

@@ -72,6 +72,7 @@ fn rk4_converges_at_fourth_order() {
         let coarse = rk4_error(&mut decay, &[1.0], 2.0, steps, &exact);
         let fine = rk4_error(&mut decay, &[1.0], 2.0, 2 * steps, &exact);
         let ratio = coarse / fine;
+        eprintln!("rk4 decay: {steps} steps error {coarse:e}, halved h ratio {ratio:.3}");
         assert!(
             (14.5..17.5).contains(&ratio),
             "decay ratio {ratio} at {steps} steps"
@@ -79,6 +80,7 @@ fn rk4_converges_at_fourth_order() {
         let coarse = rk4_error(&mut oscillator, &[1.0, 0.0], 2.0, steps, &exact_osc);
         let fine = rk4_error(&mut oscillator, &[1.0, 0.0], 2.0, 2 * steps, &exact_osc);
         let ratio = coarse / fine;
+        eprintln!("rk4 oscillator: {steps} steps error {coarse:e}, halved h ratio {ratio:.3}");
         assert!(
             (14.5..17.5).contains(&ratio),
             "oscillator ratio {ratio} at {steps} steps"
@@ -102,6 +104,10 @@ fn dormand_prince_meets_its_tolerance() {
             .integrate(&mut ode, 0.0, 4.0, &mut x, &mut continue_always)
             .unwrap();
         let error = (x[0] - (-1.5f64 * 4.0).exp()).abs();
+        eprintln!(
+            "dopri5 decay tol {tol:e}: error {error:e}, {} accepted, {} rejected",
+            stats.accepted, stats.rejected
+        );
         assert!(error < 10.0 * tol, "tol {tol}: error {error}");
         assert_eq!(stats.t_end, 4.0);
         assert_eq!(stats.evaluations, ode.evaluations);
@@ -117,6 +123,7 @@ fn dormand_prince_meets_its_tolerance() {
             .unwrap();
         let exact = oscillator_exact(2.0, 5.0);
         let error = (x[0] - exact[0]).abs().max((x[1] - exact[1]).abs());
+        eprintln!("dopri5 oscillator tol {tol:e}: error {error:e}");
         assert!(error < 100.0 * tol, "oscillator tol {tol}: error {error}");
     }
 }
@@ -138,6 +145,10 @@ fn oscillator_energy_is_kept_at_tight_tolerance() {
             ControlFlow::Continue(())
         })
         .unwrap();
+    eprintln!(
+        "oscillator energy drift over 20 periods: {worst:e}, {} steps",
+        stats.accepted
+    );
     assert!(
         worst < 1e-9,
         "relative energy drift {worst:e} over 20 periods"
@@ -193,6 +204,7 @@ fn grid_output_uses_dense_output() {
         })
         .unwrap();
     assert_eq!(seen, (0..grid.len()).collect::<Vec<_>>());
+    eprintln!("dense output max error {worst:e}");
     assert!(worst < 1e-7, "dense output error {worst:e}");
     // The output times do not force steps: the same steps as a plain integration, and fewer
     // steps than outputs.

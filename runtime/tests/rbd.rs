@@ -590,3 +590,25 @@ fn coordinate_parents_skip_fixed_links() {
         vec![None, Some(0), Some(0), Some(2)]
     );
 }
+
+/// A pendulum held still by its joint torque: the joint carries its weight and the gravity
+/// moment, and the torque about the axis equals the moment of the weight.
+#[test]
+fn joint_force_carries_the_static_load() {
+    let (m, l) = (2.0, 0.8);
+    let tree = tree_of(vec![planar_link("rod", None, 0.0, 0, m, l, 0.05)], 1);
+    let mut ws = RbdWorkspace::new(&tree);
+    let q = 0.6f64;
+    let mut tau = [0.0];
+    inverse_dynamics(&tree, &mut ws, &[q], &[0.0], &[0.0], &[], &mut tau);
+    assert!((tau[0] - m * G * l * q.sin()).abs() < 1e-12);
+    let f = ws.joint_force(0);
+    // Upward support force m g, expressed in the rotated link frame.
+    let (s, c) = q.sin_cos();
+    let support = [m * G * s, m * G * c, 0.0];
+    for i in 0..3 {
+        assert!((f[3 + i] - support[i]).abs() < 1e-12, "{f:?}");
+    }
+    assert!(f[0].abs() < 1e-12 && f[1].abs() < 1e-12);
+    assert!((f[2] - tau[0]).abs() < 1e-12);
+}

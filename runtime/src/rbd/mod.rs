@@ -164,6 +164,16 @@ impl RbdWorkspace {
         self.velocity[link]
     }
 
+    /// Spatial force `[moment about the link origin; force]` that the parent exerts on link
+    /// `link` (and so on its whole subtree) through the link's joint, in the link's frame, as
+    /// of the last [`inverse_dynamics`] or [`forcing`] call. The joint's generalised force is
+    /// this projected on the joint axis; the other components are the constraint loads, e.g.
+    /// the net joint moment of an inverse-dynamics analysis. (After [`forcing`] it is the load
+    /// for zero accelerations.)
+    pub fn joint_force(&self, link: usize) -> [f64; 6] {
+        self.force[link]
+    }
+
     fn check(&self, tree: &Tree) {
         assert!(
             self.n_q == tree.n_q()

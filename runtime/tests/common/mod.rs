@@ -3,6 +3,10 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::sync::Mutex;
+
+use runtime::rbd::{self, RbdWorkspace};
+use runtime::system::{Energy, Pose, System};
 use runtime::tree::{axis_angle, Link, LinkJoint, Mat3, Tree, TreePoint, Vec3, IDENTITY};
 
 pub fn rng(seed: u64) -> ChaCha8Rng {
@@ -210,4 +214,90 @@ pub fn rel_diff(a: &[f64], reference: &[f64]) -> f64 {
         .zip(reference)
         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
         / scale
+}
+
+/// A `System` evaluated by the recursive algorithms, to run `forward_dynamics` on random trees.
+pub struct RbdSystem {
+    pub tree: Tree,
+    ws: Mutex<RbdWorkspace>,
+    names: &'static [&'static str],
+    parents: &'static [Option<usize>],
+    force_points: &'static [usize],
+}
+
+impl RbdSystem {
+    pub fn new(tree: Tree) -> Self {
+        let names: Vec<&'static str> = tree
+            .coordinates
+            .iter()
+            .map(|s| &*Box::leak(s.clone().into_boxed_str()))
+            .collect();
+        RbdSystem {
+            ws: Mutex::new(RbdWorkspace::new(&tree)),
+            names: Box::leak(names.into_boxed_slice()),
+            parents: Box::leak(rbd::coordinate_parents(&tree).into_boxed_slice()),
+            force_points: Box::leak(tree.force_points().into_boxed_slice()),
+            tree,
+        }
+    }
+}
+
+impl System for RbdSystem {
+    fn name(&self) -> &'static str {
+        "rbd"
+    }
+    fn source_file(&self) -> &'static str {
+        "(test)"
+    }
+    fn coordinate_names(&self) -> &'static [&'static str] {
+        self.names
+    }
+    fn coordinate_parents(&self) -> &'static [Option<usize>] {
+        self.parents
+    }
+    fn body_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+    fn point_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+    fn force_points(&self) -> &'static [usize] {
+        self.force_points
+    }
+    fn total_mass(&self) -> f64 {
+        self.tree.total_mass()
+    }
+    fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
+        rbd::mass_matrix(&self.tree, &mut self.ws.lock().unwrap(), q, m);
+    }
+    fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[Vec3], f: &mut [f64]) {
+        rbd::forcing(
+            &self.tree,
+            &mut self.ws.lock().unwrap(),
+            q,
+            u,
+            tau,
+            point_forces,
+            f,
+        );
+    }
+    fn body_poses(&self, q: &[f64], poses: &mut [Pose]) {
+        let mut ws = self.ws.lock().unwrap();
+        rbd::forward_kinematics(&self.tree, &mut ws, q);
+        for (pose, body) in poses.iter_mut().zip(&self.tree.bodies) {
+            *pose = ws.link_pose(body.link);
+        }
+    }
+    fn point_positions(&self, q: &[f64], positions: &mut [Vec3]) {
+        rbd::point_positions(&self.tree, &mut self.ws.lock().unwrap(), q, positions);
+    }
+    fn point_velocities(&self, q: &[f64], u: &[f64], velocities: &mut [Vec3]) {
+        rbd::point_velocities(&self.tree, &mut self.ws.lock().unwrap(), q, u, velocities);
+    }
+    fn energy(&self, q: &[f64], u: &[f64]) -> Energy {
+        rbd::energy(&self.tree, &mut self.ws.lock().unwrap(), q, u)
+    }
+    fn center_of_mass(&self, q: &[f64]) -> Vec3 {
+        rbd::center_of_mass(&self.tree, &mut self.ws.lock().unwrap(), q)
+    }
 }
