@@ -1,4 +1,11 @@
-//! The `nmsim` command-line program's library: model lookup, state files, the `.sto` writer,
-//! the URDF and MJCF exporters, and one module per subcommand.
+//! The `nmsim` command-line program's library: model lookup ([`models`]), state files
+//! ([`state`]), the `.sto` writer ([`sto`]), the URDF and MJCF exporters ([`export`]), and one
+//! module per subcommand ([`commands`]).
 
+pub mod commands;
 pub mod export;
+pub mod models;
+pub mod state;
+pub mod sto;
+#[cfg(test)]
+mod testing;

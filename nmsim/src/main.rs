@@ -1,1 +1,52 @@
-fn main() {}
+//! `nmsim`: evaluate, simulate and export generated models.
+//!
+//! Errors go to standard error with a nonzero exit code; results go to standard output or the
+//! files named by `--out`.
+
+use clap::{Parser, Subcommand};
+use nmsim::commands::{eval, export, list, simulate};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "nmsim",
+    version,
+    about = "Evaluate, simulate and export generated models"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the generated models and their coordinates.
+    List(list::ListArgs),
+    /// Print the mass matrix, forcing and accelerations at a state, as JSON.
+    Eval(eval::EvalArgs),
+    /// Print the generalised forces that produce given accelerations (inverse dynamics), as JSON.
+    Inverse(eval::InverseArgs),
+    /// Integrate a passive model (zero inputs) and write an OpenSim .sto file.
+    Simulate(simulate::SimulateArgs),
+    /// Write a model's kinematic tree as URDF or MJCF, one joint per coordinate.
+    Export(export::ExportArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let mut stdout = std::io::stdout().lock();
+    let result = match &cli.command {
+        Command::List(args) => list::run(args, &mut stdout),
+        Command::Eval(args) => eval::run_eval(args, &mut stdout),
+        Command::Inverse(args) => eval::run_inverse(args, &mut stdout),
+        Command::Simulate(args) => simulate::run(args, &mut stdout),
+        Command::Export(args) => export::run(args, &mut stdout),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -258,8 +258,8 @@ mod tests {
                 let i = tree.links.iter().position(|l| &l.name == name).unwrap();
                 let link = &tree.links[i];
                 assert!(max_diff(r, &expected[i].0) < 1e-14, "{}", link.name);
-                for k in 0..3 {
-                    assert!((p[k] - expected[i].1[k]).abs() < 1e-14, "{}", link.name);
+                for (got, want) in p.iter().zip(expected[i].1) {
+                    assert!((got - want).abs() < 1e-14, "{}", link.name);
                 }
             }
         }

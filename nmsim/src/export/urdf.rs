@@ -187,8 +187,8 @@ mod tests {
             for (i, link) in tree.links.iter().enumerate() {
                 let (_, r, p) = got.iter().find(|g| g.0 == link.name).unwrap();
                 assert!(max_diff(r, &expected[i].0) < 1e-14, "{}", link.name);
-                for k in 0..3 {
-                    assert!((p[k] - expected[i].1[k]).abs() < 1e-14, "{}", link.name);
+                for (got, want) in p.iter().zip(expected[i].1) {
+                    assert!((got - want).abs() < 1e-14, "{}", link.name);
                 }
             }
         }

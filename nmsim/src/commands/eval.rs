@@ -1,0 +1,248 @@
+//! `nmsim eval` (mass matrix, forcing and accelerations at given states) and `nmsim inverse`
+//! (the generalised forces that produce given accelerations).
+
+use crate::state::{self, Need, State, States};
+use runtime::dynamics::{forward_dynamics, Data};
+use runtime::solve::SolveError;
+use runtime::system::System;
+use serde::Serialize;
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Arguments of `nmsim eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// Generated model name (`nmsim list` shows them).
+    #[arg(long)]
+    pub model: String,
+    /// JSON state file: {"q": [...], "u": [...]} (optionally "tau"), or an array of them.
+    #[arg(long)]
+    pub state: PathBuf,
+    /// Generalised forces, comma-separated, one per coordinate; overrides the file's "tau".
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub tau: Option<Vec<f64>>,
+}
+
+/// Arguments of `nmsim inverse`.
+#[derive(Debug, clap::Args)]
+pub struct InverseArgs {
+    /// Generated model name (`nmsim list` shows them).
+    #[arg(long)]
+    pub model: String,
+    /// JSON state file: {"q": [...], "u": [...], "udot": [...]}, or an array of them.
+    #[arg(long)]
+    pub state: PathBuf,
+}
+
+/// The equations of motion `M u' = F` evaluated at one state.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Evaluation {
+    pub model: String,
+    /// Coordinate names, the order of every array.
+    pub coordinates: Vec<String>,
+    pub q: Vec<f64>,
+    pub u: Vec<f64>,
+    /// Generalised forces applied (zero unless given).
+    pub tau: Vec<f64>,
+    /// `M(q)`, row by row.
+    pub mass_matrix: Vec<Vec<f64>>,
+    /// `F(q, u, tau)`.
+    pub forcing: Vec<f64>,
+    /// `u' = M⁻¹ F`.
+    pub udot: Vec<f64>,
+}
+
+/// Inverse dynamics at one state.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Inverse {
+    pub model: String,
+    pub coordinates: Vec<String>,
+    pub q: Vec<f64>,
+    pub u: Vec<f64>,
+    pub udot: Vec<f64>,
+    /// Generalised forces with `M(q) u' = F(q, u, tau)`: `tau = M u' - F(q, u, 0)`.
+    pub tau: Vec<f64>,
+}
+
+fn names(sys: &dyn System) -> Vec<String> {
+    sys.coordinate_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+}
+
+/// Evaluate `sys` at `q`, `u` with generalised forces `tau` (point forces zero).
+pub fn evaluate(
+    sys: &dyn System,
+    q: &[f64],
+    u: &[f64],
+    tau: &[f64],
+) -> Result<Evaluation, SolveError> {
+    let n = sys.n_q();
+    let mut data = Data::new(sys);
+    data.q.copy_from_slice(q);
+    data.u.copy_from_slice(u);
+    data.tau.copy_from_slice(tau);
+    forward_dynamics(sys, &mut data)?;
+    Ok(Evaluation {
+        model: sys.name().to_string(),
+        coordinates: names(sys),
+        q: q.to_vec(),
+        u: u.to_vec(),
+        tau: tau.to_vec(),
+        mass_matrix: data.mass_matrix.chunks(n).map(<[f64]>::to_vec).collect(),
+        forcing: data.forcing,
+        udot: data.udot,
+    })
+}
+
+/// Inverse dynamics of `sys`: the generalised forces for accelerations `udot` at `q`, `u`.
+pub fn inverse(sys: &dyn System, q: &[f64], u: &[f64], udot: &[f64]) -> Inverse {
+    let n = sys.n_q();
+    let mut m = vec![0.0; n * n];
+    let mut f = vec![0.0; n];
+    sys.mass_matrix(q, &mut m);
+    let point_forces = vec![[0.0; 3]; sys.force_points().len()];
+    sys.forcing(q, u, &vec![0.0; n], &point_forces, &mut f);
+    let tau = (0..n)
+        .map(|i| (0..n).map(|j| m[i * n + j] * udot[j]).sum::<f64>() - f[i])
+        .collect();
+    Inverse {
+        model: sys.name().to_string(),
+        coordinates: names(sys),
+        q: q.to_vec(),
+        u: u.to_vec(),
+        udot: udot.to_vec(),
+        tau,
+    }
+}
+
+/// Print one JSON value per state file: an object for one state, an array for an array.
+fn print<T: Serialize>(
+    states: &States,
+    results: Vec<T>,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let text = match states {
+        States::One(_) => serde_json::to_string_pretty(&results[0])?,
+        States::Many(_) => serde_json::to_string_pretty(&results)?,
+    };
+    writeln!(out, "{text}")?;
+    Ok(())
+}
+
+fn place(states: &States, index: usize) -> String {
+    match states {
+        States::One(_) => String::new(),
+        States::Many(_) => format!(" state [{index}]"),
+    }
+}
+
+/// `nmsim eval`.
+pub fn run_eval(args: &EvalArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let sys = crate::models::system(&args.model)?;
+    let n = sys.n_q();
+    if let Some(tau) = &args.tau {
+        if tau.len() != n {
+            anyhow::bail!(
+                "--tau has {} value{} but model `{}` has {n} coordinate{} ({})",
+                tau.len(),
+                if tau.len() == 1 { "" } else { "s" },
+                sys.name(),
+                if n == 1 { "" } else { "s" },
+                sys.coordinate_names().join(", ")
+            );
+        }
+    }
+    let states = state::read(&args.state, sys, Need::State)?;
+    let mut results = Vec::new();
+    for (i, State { q, u, tau, .. }) in states.as_slice().iter().enumerate() {
+        let tau = args.tau.clone().or(tau.clone()).unwrap_or(vec![0.0; n]);
+        let evaluation = evaluate(sys, q, u, &tau).map_err(|e| {
+            anyhow::anyhow!(
+                "model `{}` at the state in `{}`{}: {e}",
+                sys.name(),
+                args.state.display(),
+                place(&states, i)
+            )
+        })?;
+        results.push(evaluation);
+    }
+    print(&states, results, out)
+}
+
+/// `nmsim inverse`.
+pub fn run_inverse(args: &InverseArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let sys = crate::models::system(&args.model)?;
+    let states = state::read(&args.state, sys, Need::Accelerations)?;
+    let results = states
+        .as_slice()
+        .iter()
+        .map(|s| {
+            let udot = s.udot.as_deref().expect("checked by Need::Accelerations");
+            inverse(sys, &s.q, &s.u, udot)
+        })
+        .collect();
+    print(&states, results, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::Pendulum;
+
+    #[test]
+    fn pendulum_mass_matrix_forcing_and_acceleration() {
+        let p = Pendulum::default();
+        let e = evaluate(&p, &[0.7], &[1.3], &[0.25]).unwrap();
+        let f = -p.mass * p.g * p.d * 0.7f64.sin() + 0.25;
+        assert_eq!(e.mass_matrix, vec![vec![p.pivot_inertia()]]);
+        assert_eq!(e.forcing, vec![f]);
+        assert!((e.udot[0] - f / p.pivot_inertia()).abs() < 1e-15);
+        assert_eq!(e.coordinates, ["theta"]);
+    }
+
+    #[test]
+    fn inverse_dynamics_undoes_forward_dynamics() {
+        let p = Pendulum::default();
+        let forward = evaluate(&p, &[-0.4], &[2.0], &[1.5]).unwrap();
+        let inv = inverse(&p, &[-0.4], &[2.0], &forward.udot);
+        assert!((inv.tau[0] - 1.5).abs() < 1e-14, "{:?}", inv.tau);
+    }
+
+    #[test]
+    fn one_state_prints_an_object_and_an_array_prints_an_array() {
+        let p = Pendulum::default();
+        let one = States::One(State {
+            q: vec![0.0],
+            u: vec![0.0],
+            tau: None,
+            udot: None,
+        });
+        let mut out = Vec::new();
+        print(
+            &one,
+            vec![evaluate(&p, &[0.0], &[0.0], &[0.0]).unwrap()],
+            &mut out,
+        )
+        .unwrap();
+        let value: serde_json::Value = serde_json::from_slice(&out).unwrap();
+        for key in [
+            "model",
+            "coordinates",
+            "q",
+            "u",
+            "tau",
+            "mass_matrix",
+            "forcing",
+            "udot",
+        ] {
+            assert!(value.get(key).is_some(), "{key} missing in {value}");
+        }
+        let many = States::Many(vec![]);
+        let mut out = Vec::new();
+        print(&many, vec![inverse(&p, &[0.0], &[0.0], &[1.0])], &mut out).unwrap();
+        let value: serde_json::Value = serde_json::from_slice(&out).unwrap();
+        assert_eq!(value[0]["tau"][0], p.pivot_inertia());
+    }
+}

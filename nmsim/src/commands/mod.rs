@@ -1,0 +1,6 @@
+//! One module per subcommand: its clap arguments and its `run`.
+
+pub mod eval;
+pub mod export;
+pub mod list;
+pub mod simulate;
