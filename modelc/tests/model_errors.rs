@@ -555,7 +555,7 @@ fn wrong_number_of_coordinates_for_the_joint_type() {
         &source,
         27,
         15,
-        &["joint `knee`: `coordinates`: a `ball` joint takes 3 coordinates, found 2"],
+        &["joint `knee`: `coordinates` must list 3 names (a `ball` joint has 3 coordinates), found 2"],
     );
     let source = with(
         "type = \"revolute\"\nparent = \"ground\"\nchild = \"thigh\"\naxis = [0, 0, 1]\ncoordinate = \"hip_flexion\"",
@@ -565,7 +565,7 @@ fn wrong_number_of_coordinates_for_the_joint_type() {
         &source,
         19,
         15,
-        &["a `free` joint takes 6 coordinates, found 3"],
+        &["must list 6 names (a `free` joint has 6 coordinates), found 3"],
     );
 }
 

@@ -648,7 +648,7 @@ fn coordinate_list(
         report.error(
             node.span,
             format!(
-                "{what}: a `{type_name}` joint takes {count} coordinates, found {}",
+                "{what} must list {count} names (a `{type_name}` joint has {count} coordinates), found {}",
                 items.len()
             ),
         );
