@@ -17,6 +17,10 @@
 
 use thiserror::Error;
 
+/// The thesis's stride (cycle) period (s): one step is 1.30 m / 1.17 m/s / 2 = 0.56 s, and a
+/// stride two steps (6.2.1). The simulation covers 1.68 s, three steps, from right toe-off.
+pub const THESIS_STRIDE: f64 = 1.12;
+
 /// One muscle's periodic stimulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StimulationProfile {
@@ -239,7 +243,7 @@ pub fn parse_csv(
 mod tests {
     use super::*;
 
-    const STRIDE: f64 = 1.12; // two steps of 0.56 s (thesis 6.2.1)
+    const STRIDE: f64 = THESIS_STRIDE;
 
     #[test]
     fn rectangular_pulse_and_wrap_around() {
