@@ -1,0 +1,124 @@
+//! Robustness: arbitrary edits of a valid model never panic the parser, and every diagnostic
+//! points inside the source.
+
+use modelc::model::parse;
+use proptest::prelude::*;
+
+const VALID: &str = r#"[model]
+name = "leg"
+gravity = [0, -9.81, 0]
+
+[[bodies]]
+name = "thigh"
+mass = 8.0
+com = [0, -0.2, 0]
+inertia = [0.15, 0.03, 0.16, 0.001, 0.0, 0.002]
+
+[[bodies]]
+name = "shank"
+mass = 3.5
+inertia = [0.05, 0.005, 0.05]
+
+[[joints]]
+name = "hip"
+type = "free"
+parent = "ground"
+child = "thigh"
+orientation_deg = [0, 0, 10]
+coordinates = ["tx", "ty", "tz", "r1", "r2", "r3"]
+
+[[joints]]
+name = "knee"
+type = "sequence"
+parent = "thigh"
+child = "shank"
+parent_point = [0, -0.4, 0]
+child_point = [0, 0.01, 0]
+steps = [
+    { rotate = [0, 0, 1], coordinate = "knee_angle" },
+    { offset = [0.01, 0, 0] },
+    { rotate_fixed_deg = [0, 1, 0], angle = 5 },
+    { translate = [0, 1, 0], coordinate = "knee_slide" },
+]
+
+[[points]]
+name = "ankle"
+body = "shank"
+position = [0, -0.43, 0]
+force = true
+"#;
+
+/// One edit: replace the characters `start..start + len` (in characters) by `insert`.
+fn edit(source: &str, start: usize, len: usize, insert: &str) -> String {
+    let chars: Vec<char> = source.chars().collect();
+    let start = start % (chars.len() + 1);
+    let end = (start + len).min(chars.len());
+    let mut out: String = chars[..start].iter().collect();
+    out.push_str(insert);
+    out.extend(&chars[end..]);
+    out
+}
+
+fn check_positions(source: &str) {
+    if let Err(diagnostics) = parse(source, "fuzz.toml") {
+        assert!(!diagnostics.errors.is_empty());
+        let lines: Vec<&str> = source.split('\n').collect();
+        for error in &diagnostics.errors {
+            assert!(error.line >= 1 && error.line <= lines.len(), "{error:?}");
+            let width = lines[error.line - 1].chars().count();
+            assert!(error.column >= 1 && error.column <= width + 1, "{error:?}");
+            assert!(!error.message.is_empty());
+        }
+    }
+}
+
+#[test]
+fn the_fuzz_base_is_valid() {
+    let model = parse(VALID, "fuzz.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(model.tree().n_q(), 8);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    #[test]
+    fn edited_models_never_panic(
+        edits in prop::collection::vec(
+            (0usize..2000, 0usize..12, "[\\[\\]{}=\",.0-9a-z_ \\n-]{0,6}"),
+            1..4,
+        )
+    ) {
+        let mut source = VALID.to_string();
+        for (start, len, insert) in &edits {
+            source = edit(&source, *start, *len, insert);
+        }
+        check_positions(&source);
+    }
+
+    #[test]
+    fn replaced_values_never_panic(
+        line in 0usize..50,
+        value in prop_oneof![
+            Just("0".to_string()),
+            Just("-1".to_string()),
+            Just("nan".to_string()),
+            Just("[]".to_string()),
+            Just("[[]]".to_string()),
+            Just("[0, 0, 0]".to_string()),
+            Just("\"ground\"".to_string()),
+            Just("{ }".to_string()),
+            Just("true".to_string()),
+            Just("1979-05-27".to_string()),
+            "[a-z_]{1,8}".prop_map(|s| format!("\"{s}\"")),
+        ]
+    ) {
+        // Replace the value of one `key = value` line.
+        let lines: Vec<&str> = VALID.lines().collect();
+        let index = line % lines.len();
+        let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+        if let Some((key, _)) = lines[index].split_once(" = ") {
+            out[index] = format!("{key} = {value}");
+        }
+        check_positions(&out.join("\n"));
+    }
+}
