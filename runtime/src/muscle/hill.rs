@@ -31,7 +31,8 @@
 //! * **5.8**, concentric (`f ≤ F_isom`, `v ≤ 0`):
 //!   `v = −FACTOR · ((F_isom + A_rel)·B_rel / (f + A_rel) − B_rel)
 //!      = −FACTOR · B_rel · (F_isom − f) / (f + A_rel)`,
-//!   `FACTOR = min(1, 3.33·q)`, `A_rel = 0.1 + 0.4·FT`, `B_rel = 12 s⁻¹ · A_rel`.
+//!   `FACTOR = min(1, 3.33·q)`, `A_rel = 0.1 + 0.4·FT`, `B_rel = 12 s⁻¹ · A_rel` (the thesis
+//!   prints `V_CEmax` = "12 ms⁻¹"; it is 12 optimal lengths per second).
 //!   At `q = 1`, `L_CE = L_CEopt` and `f = 0` this gives the maximal shortening velocity
 //!   `V_max = −(B_rel / A_rel)·L_CEopt = −12 L_CEopt/s`. `A_rel` is constant as in the
 //!   thesis (van Soest and Bobbert multiply it by `F_isom` above `L_CEopt`).
@@ -41,7 +42,7 @@
 //!   `c2 = +F_isom·F_asympt`; with that sign the eccentric force would grow without bound
 //!   (the hyperbola's asymptote would be in velocity), contradicting its own definition of
 //!   `F_asympt` as the asymptotic eccentric force. The minus sign is van Soest and Bobbert's
-//!   and that of Umberger's published code. With it, `v(F_isom) = 0` (continuous with 5.8),
+//!   and that of Umberger's Fortran (as reproduced in GaitSym's `UGMMuscle.cpp`). With it, `v(F_isom) = 0` (continuous with 5.8),
 //!   the force tends to `F_asympt·F_isom` as `v → ∞`, and `dv/df` just above `F_isom` is
 //!   `1/S` of its value just below (the kink that defines the slope factor).
 //!
