@@ -591,9 +591,9 @@ fn ball_axes_must_be_three_non_parallel_axes() {
     );
     assert_single(
         &ball("[[1, 0, 0], [2, 0, 0], [0, 0, 1]]"),
-        22,
-        1,
-        &["joint `knee`: rotation axes 1 and 2 are parallel"],
+        28,
+        8,
+        &["joint `knee`: `axes`[0] and `axes`[1] are parallel"],
     );
     parse(&ball("[[1, 0, 0], [0, 1, 0], [1, 0, 0]]"), "ok.toml")
         .expect("x-y-x Euler angles are fine");

@@ -184,6 +184,11 @@ impl<'a> Fields<'a> {
         self.span
     }
 
+    /// The span of the value of `key`, if present (without marking it read).
+    pub fn value_span(&self, key: &str) -> Option<Span> {
+        self.table.get(key).map(|entry| entry.value.span)
+    }
+
     /// The entry for `key`, if present; `key` is allowed in this table.
     pub fn optional(&mut self, key: &'static str) -> Option<&'a Entry> {
         if !self.allowed.contains(&key) {

@@ -555,7 +555,7 @@ fn decode_motion(
                 .read("axes", report, axis_list)
                 .map(|axes| axes.unwrap_or(DEFAULT_ROTATION_AXES));
             let (names, axes) = (names?, axes?);
-            check_successive_axes(fields, &axes, report)?;
+            check_successive_axes(fields, "axes", &axes, report)?;
             Some(JointKind::Ball {
                 coordinates: [0, 1, 2].map(|i| names[i].clone()),
                 axes,
@@ -572,7 +572,7 @@ fn decode_motion(
                 .read("rotation_axes", report, axis_list)
                 .map(|axes| axes.unwrap_or(DEFAULT_ROTATION_AXES));
             let (names, axes) = (names?, axes?);
-            check_successive_axes(fields, &axes, report)?;
+            check_successive_axes(fields, "rotation_axes", &axes, report)?;
             Some(JointKind::Free {
                 coordinates: [0, 1, 2, 3, 4, 5].map(|i| names[i].clone()),
                 rotation_axes: axes,
@@ -610,7 +610,12 @@ fn decode_motion(
 }
 
 /// Rotations about two successive parallel axes lose a degree of freedom.
-fn check_successive_axes(fields: &Fields, axes: &[Vec3; 3], report: &mut Report) -> Option<()> {
+fn check_successive_axes(
+    fields: &Fields,
+    key: &str,
+    axes: &[Vec3; 3],
+    report: &mut Report,
+) -> Option<()> {
     for i in 0..2 {
         let (a, b) = (axes[i], axes[i + 1]);
         let cross = [
@@ -620,12 +625,12 @@ fn check_successive_axes(fields: &Fields, axes: &[Vec3; 3], report: &mut Report)
         ];
         if norm(&cross) < 1e-9 {
             report.error(
-                fields.span(),
+                fields.value_span(key).unwrap_or(fields.span()),
                 format!(
-                    "{}: rotation axes {} and {} are parallel, so the joint would not have 3 rotational degrees of freedom",
+                    "{}: `{key}`[{}] and `{key}`[{}] are parallel, so the joint would not have 3 rotational degrees of freedom",
                     fields.context(),
-                    i + 1,
-                    i + 2
+                    i,
+                    i + 1
                 ),
             );
             return None;
