@@ -45,17 +45,17 @@ impl States {
 /// Why a state file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum StateError {
-    #[error("cannot read state file `{path}`: {source}")]
+    #[error("cannot read state file `{}`: {error}", .path.display())]
     Read {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("state file `{path}` is not valid JSON: {source}")]
+    #[error("state file `{}` is not valid JSON: {error}", .path.display())]
     Json {
         path: PathBuf,
-        source: serde_json::Error,
+        error: serde_json::Error,
     },
-    #[error("state file `{path}`{place}: {message}")]
+    #[error("state file `{}`{place}: {message}", .path.display())]
     Content {
         path: PathBuf,
         /// `""` for a single state, `" state [i]"` in an array.
@@ -79,9 +79,9 @@ const EXPECTED: &str =
 
 /// Read and check the state file at `path` against `sys`.
 pub fn read(path: &Path, sys: &dyn System, need: Need) -> Result<States, StateError> {
-    let text = std::fs::read_to_string(path).map_err(|source| StateError::Read {
+    let text = std::fs::read_to_string(path).map_err(|error| StateError::Read {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     parse(&text, path, sys, need)
 }
@@ -89,9 +89,9 @@ pub fn read(path: &Path, sys: &dyn System, need: Need) -> Result<States, StateEr
 /// Parse and check the text of a state file; `path` names it in errors.
 pub fn parse(text: &str, path: &Path, sys: &dyn System, need: Need) -> Result<States, StateError> {
     let value: serde_json::Value =
-        serde_json::from_str(text).map_err(|source| StateError::Json {
+        serde_json::from_str(text).map_err(|error| StateError::Json {
             path: path.to_path_buf(),
-            source,
+            error,
         })?;
     let content = |place: String, message: String| StateError::Content {
         path: path.to_path_buf(),

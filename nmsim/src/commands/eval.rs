@@ -19,7 +19,7 @@ pub struct EvalArgs {
     #[arg(long)]
     pub state: PathBuf,
     /// Generalised forces, comma-separated, one per coordinate; overrides the file's "tau".
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub tau: Option<Vec<f64>>,
 }
 

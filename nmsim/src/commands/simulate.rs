@@ -25,7 +25,7 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub model: String,
     /// Simulated time (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: f64,
     /// JSON file with the initial state {"q": [...], "u": [...]}; zero when absent.
     #[arg(long)]

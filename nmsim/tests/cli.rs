@@ -1,0 +1,423 @@
+//! End-to-end tests of the `nmsim` binary: its output on the generated models and its errors
+//! on bad input (nonzero exit, a message on standard error naming the file, no panic).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn nmsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nmsim"))
+        .args(args)
+        .output()
+        .expect("run nmsim")
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8(output.stdout.clone()).unwrap()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8(output.stderr.clone()).unwrap()
+}
+
+/// A fresh directory for one test.
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("nmsim-cli-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn models_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../models")
+}
+
+fn generated(name: &str) -> bool {
+    let found = generated::find(name).is_some();
+    if !found {
+        eprintln!("model `{name}` is not generated yet: skipping");
+    }
+    found
+}
+
+/// A failed run: nonzero exit, nothing on standard output, a message (not a panic) on standard
+/// error. Returns the message.
+fn failure(output: &Output) -> String {
+    assert!(!output.status.success(), "expected failure, got {output:?}");
+    let message = stderr(output);
+    assert!(message.starts_with("error: "), "{message}");
+    assert!(!message.contains("panicked"), "{message}");
+    assert!(output.stdout.is_empty(), "{}", stdout(output));
+    message
+}
+
+/// The pendulum's pivot inertia, mass, centre-of-mass distance and gravity, from its model file.
+fn pendulum_parameters() -> (f64, f64, f64, f64) {
+    let tree = modelc::model::load(&models_dir().join("pendulum.toml"))
+        .unwrap()
+        .tree();
+    let link = tree.links.iter().find(|l| l.mass > 0.0).unwrap();
+    let [cx, cy, cz] = link.com;
+    assert_eq!(cz, 0.0, "the pendulum swings about z");
+    let d2 = cx * cx + cy * cy;
+    assert_eq!(tree.gravity[0], 0.0, "gravity along -y");
+    let g = -tree.gravity[1];
+    (link.inertia[2][2] + link.mass * d2, link.mass, d2.sqrt(), g)
+}
+
+#[test]
+fn eval_on_the_pendulum_prints_the_mass_matrix_forcing_and_acceleration() {
+    if !generated("pendulum") {
+        return;
+    }
+    let dir = scratch("eval");
+    let state = dir.join("s.json");
+    std::fs::write(&state, r#"{"q": [0.5], "u": [1.0]}"#).unwrap();
+    let output = nmsim(&[
+        "eval",
+        "--model",
+        "pendulum",
+        "--state",
+        state.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let value: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    for key in ["coordinates", "q", "u", "mass_matrix", "forcing", "udot"] {
+        assert!(value.get(key).is_some(), "{key} missing in {value}");
+    }
+    let (i_pivot, m, d, g) = pendulum_parameters();
+    assert_eq!(value["coordinates"], serde_json::json!(["theta"]));
+    assert_eq!(value["q"][0], 0.5);
+    assert_eq!(value["u"][0], 1.0);
+    let m11 = value["mass_matrix"][0][0].as_f64().unwrap();
+    assert!(
+        (m11 - i_pivot).abs() < 1e-14 * i_pivot,
+        "M = {m11}, I_pivot = {i_pivot}"
+    );
+    let forcing = value["forcing"][0].as_f64().unwrap();
+    let expected = -m * g * d * 0.5f64.sin();
+    assert!(
+        (forcing - expected).abs() < 1e-13,
+        "F = {forcing}, expected {expected}"
+    );
+    let udot = value["udot"][0].as_f64().unwrap();
+    assert!((udot - expected / i_pivot).abs() < 1e-13);
+}
+
+#[test]
+fn eval_and_inverse_on_arrays_of_states_undo_each_other() {
+    if !generated("double_pendulum") {
+        return;
+    }
+    let dir = scratch("inverse");
+    let state = dir.join("s.json");
+    std::fs::write(
+        &state,
+        r#"[{"q": [0.3, -1.1], "u": [0.7, 2.0], "tau": [1.5, -0.25]},
+            {"q": [2.0, 0.4], "u": [-1.0, 0.1]}]"#,
+    )
+    .unwrap();
+    let output = nmsim(&[
+        "eval",
+        "--model",
+        "double_pendulum",
+        "--state",
+        state.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let forward: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    let forward = forward.as_array().unwrap();
+    assert_eq!(forward.len(), 2);
+    // Feed the accelerations back: inverse dynamics must return the applied forces.
+    let states: Vec<serde_json::Value> = forward
+        .iter()
+        .map(|e| serde_json::json!({"q": e["q"], "u": e["u"], "udot": e["udot"]}))
+        .collect();
+    std::fs::write(&state, serde_json::to_string(&states).unwrap()).unwrap();
+    let output = nmsim(&[
+        "inverse",
+        "--model",
+        "double_pendulum",
+        "--state",
+        state.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let inverse: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    for (k, expected) in [[1.5, -0.25], [0.0, 0.0]].iter().enumerate() {
+        for (i, want) in expected.iter().enumerate() {
+            let got = inverse[k]["tau"][i].as_f64().unwrap();
+            assert!(
+                (got - want).abs() < 1e-12,
+                "state {k} tau[{i}] = {got}, expected {want}"
+            );
+        }
+    }
+    // --tau on the command line overrides the file.
+    let output = nmsim(&[
+        "eval",
+        "--model",
+        "double_pendulum",
+        "--state",
+        state.to_str().unwrap(),
+        "--tau",
+        "-1,2",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let value: serde_json::Value = serde_json::from_str(&stdout(&output)).unwrap();
+    assert_eq!(value[1]["tau"], serde_json::json!([-1.0, 2.0]));
+}
+
+#[test]
+fn bad_state_files_are_reported_with_the_file_and_what_was_expected() {
+    if !generated("pendulum") {
+        return;
+    }
+    let dir = scratch("bad-state");
+    let missing = dir.join("missing.json");
+    let message = failure(&nmsim(&[
+        "eval",
+        "--model",
+        "pendulum",
+        "--state",
+        missing.to_str().unwrap(),
+    ]));
+    assert!(message.contains("cannot read state file"), "{message}");
+    assert!(message.contains("missing.json"), "{message}");
+
+    let bad_json = dir.join("bad.json");
+    std::fs::write(&bad_json, "{\"q\": [0.5],\n \"u\": [1.0").unwrap();
+    let message = failure(&nmsim(&[
+        "eval",
+        "--model",
+        "pendulum",
+        "--state",
+        bad_json.to_str().unwrap(),
+    ]));
+    assert!(message.contains("bad.json` is not valid JSON"), "{message}");
+    assert!(message.contains("line 2"), "{message}");
+
+    let wrong = dir.join("wrong.json");
+    std::fs::write(&wrong, r#"{"q": [0.5, 0.1], "u": [1.0]}"#).unwrap();
+    let message = failure(&nmsim(&[
+        "eval",
+        "--model",
+        "pendulum",
+        "--state",
+        wrong.to_str().unwrap(),
+    ]));
+    assert!(message.contains("wrong.json"), "{message}");
+    assert!(message.contains("`q` has 2 values but model `pendulum` has 1 coordinate (theta)"));
+
+    let message = failure(&nmsim(&[
+        "inverse",
+        "--model",
+        "pendulum",
+        "--state",
+        wrong.to_str().unwrap(),
+    ]));
+    assert!(message.contains("wrong.json"), "{message}");
+
+    let message = failure(&nmsim(&[
+        "eval",
+        "--model",
+        "pendulum",
+        "--state",
+        wrong.to_str().unwrap(),
+        "--tau",
+        "1,2",
+    ]));
+    assert!(message.contains("--tau has 2 values"), "{message}");
+}
+
+#[test]
+fn an_unknown_model_lists_the_available_ones() {
+    let message = failure(&nmsim(&[
+        "eval",
+        "--model",
+        "no_such_model",
+        "--state",
+        "x.json",
+    ]));
+    assert!(
+        message.contains("unknown model `no_such_model`"),
+        "{message}"
+    );
+    for sys in generated::systems() {
+        assert!(message.contains(sys.name()), "{message}");
+    }
+}
+
+/// The moving joints' names in an exported file, in file order.
+fn moving_joints(text: &str, format: &str) -> Vec<String> {
+    let doc = roxmltree::Document::parse(text).unwrap();
+    doc.descendants()
+        .filter(|n| n.has_tag_name("joint"))
+        .filter(|n| format == "mjcf" || n.attribute("type") != Some("fixed"))
+        .map(|n| n.attribute("name").unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn export_writes_one_joint_per_coordinate_named_after_it_for_every_model() {
+    let dir = scratch("export");
+    let mut exported = 0;
+    for entry in std::fs::read_dir(models_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let model = path.file_stem().unwrap().to_str().unwrap().to_string();
+        let tree = match modelc::model::load(&path) {
+            Ok(model) => model.tree(),
+            Err(e) => panic!("{e}"),
+        };
+        for format in ["urdf", "mjcf"] {
+            let out = dir.join(format!("{model}.{format}"));
+            let output = nmsim(&[
+                "export",
+                "--model",
+                &model,
+                "--format",
+                format,
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            assert!(
+                output.status.success(),
+                "{model} {format}: {}",
+                stderr(&output)
+            );
+            let text = std::fs::read_to_string(&out).unwrap();
+            let mut joints = moving_joints(&text, format);
+            if format == "urdf" {
+                // URDF joints follow the tree's links, whose coordinates are in index order.
+                assert_eq!(joints, tree.coordinates, "{model} {format}");
+            } else {
+                // MJCF joints follow a depth-first walk; every coordinate appears once.
+                joints.sort();
+                let mut coordinates = tree.coordinates.clone();
+                coordinates.sort();
+                assert_eq!(joints, coordinates, "{model} {format}");
+            }
+        }
+        exported += 1;
+    }
+    assert!(exported > 0, "no model files in {}", models_dir().display());
+}
+
+#[test]
+fn export_reports_model_file_errors_with_their_position() {
+    let dir = scratch("export-errors");
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[model]\nname = \"bad\"\n\n[[bodies]]\nname = \"b\"\nmass = -1.0\ninertia = [1, 1, 1]\n",
+    )
+    .unwrap();
+    let message = failure(&nmsim(&[
+        "export",
+        "--model",
+        bad.to_str().unwrap(),
+        "--format",
+        "urdf",
+    ]));
+    assert!(message.contains("bad.toml:"), "{message}");
+    let message = failure(&nmsim(&[
+        "export",
+        "--model",
+        "nope",
+        "--format",
+        "mjcf",
+        "--models-dir",
+        dir.to_str().unwrap(),
+    ]));
+    assert!(message.contains("no model file"), "{message}");
+    assert!(message.contains("bad"), "{message}");
+}
+
+#[test]
+fn simulate_writes_a_sto_file_and_a_small_swing_returns_after_one_period() {
+    if !generated("pendulum") {
+        return;
+    }
+    let dir = scratch("simulate");
+    let state = dir.join("s.json");
+    let theta0 = 1e-3;
+    std::fs::write(&state, format!(r#"{{"q": [{theta0}], "u": [0]}}"#)).unwrap();
+    let (i_pivot, m, d, g) = pendulum_parameters();
+    let period = 2.0 * std::f64::consts::PI * (i_pivot / (m * g * d)).sqrt();
+    let out = dir.join("p.sto");
+    let output = nmsim(&[
+        "simulate",
+        "--model",
+        "pendulum",
+        "--duration",
+        &period.to_string(),
+        "--state",
+        state.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--output-step",
+        "0.01",
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let summary = stdout(&output);
+    assert!(
+        summary.contains("steps") && summary.contains("energy"),
+        "{summary}"
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let (header, body) = text.split_once("endheader\n").unwrap();
+    let header: Vec<&str> = header.lines().collect();
+    assert_eq!(header[0], "pendulum");
+    assert_eq!(header[1], "version=1");
+    assert_eq!(header[3], "nColumns=3");
+    assert_eq!(header[4], "inDegrees=no");
+    let mut lines = body.lines();
+    assert_eq!(lines.next().unwrap(), "time\ttheta\ttheta_u");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split('\t').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let n_rows: usize = header[2].strip_prefix("nRows=").unwrap().parse().unwrap();
+    assert_eq!(n_rows, rows.len());
+    assert_eq!(rows.len(), (period / 0.01).floor() as usize + 2);
+    assert_eq!(rows[0], [0.0, theta0, 0.0]);
+    let last = rows.last().unwrap();
+    assert_eq!(last[0], period);
+    // After one small-angle period the swing is back where it started (to O(θ0³)).
+    assert!(
+        (last[1] - theta0).abs() < 1e-8 * theta0.max(1e-3) * 1e3,
+        "θ(T) = {}",
+        last[1]
+    );
+}
+
+#[test]
+fn simulate_refuses_bad_settings() {
+    if !generated("pendulum") {
+        return;
+    }
+    let dir = scratch("simulate-bad");
+    let out = dir.join("p.sto");
+    let message = failure(&nmsim(&[
+        "simulate",
+        "--model",
+        "pendulum",
+        "--duration",
+        "1",
+        "--integrator",
+        "rk4",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(message.contains("rk4 needs a fixed step"), "{message}");
+    let message = failure(&nmsim(&[
+        "simulate",
+        "--model",
+        "pendulum",
+        "--duration",
+        "-1",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(message.contains("--duration must be positive"), "{message}");
+}

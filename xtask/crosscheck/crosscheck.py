@@ -1,0 +1,189 @@
+"""Compare one model's generated equations of motion with Pinocchio and MuJoCo.
+
+Run by `cargo xtask crosscheck`, which exports the model to URDF and MJCF with `nmsim export`
+and passes the files here. At random states (q, u, u') this script asks `nmsim eval` for the
+mass matrix M and forcing F of M u' = F (zero inputs) and `nmsim inverse` for the generalised
+forces tau = M u' - F, then evaluates the same quantities with
+
+* Pinocchio: M from crba, tau from rnea, F = -rnea(q, u, 0), u' from aba;
+* MuJoCo: M from mj_fullM after mj_forward, tau from mj_inverse's qfrc_inverse,
+  F = -qfrc_bias, u' from qacc with no constraints, damping or armature.
+
+Coordinates are matched by joint name (the exporters name each joint after its coordinate),
+so the peers' own joint order does not matter. Writes a JSON summary with the worst relative
+difference, max |ours - peer| / max(max |ours|, max |peer|), per peer and quantity.
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+
+def run_nmsim(nmsim, command, model, states, path):
+    with open(path, "w") as f:
+        json.dump(states, f)
+    out = subprocess.run(
+        [nmsim, command, "--model", model, "--state", path],
+        capture_output=True,
+        text=True,
+    )
+    if out.returncode != 0:
+        sys.exit(f"nmsim {command} failed for {model}: {out.stderr.strip()}")
+    return json.loads(out.stdout)
+
+
+def relative(ours, peer):
+    ours = np.asarray(ours, dtype=float)
+    peer = np.asarray(peer, dtype=float)
+    scale = max(np.abs(ours).max(), np.abs(peer).max(), 1e-300)
+    return float(np.abs(ours - peer).max() / scale)
+
+
+def pinocchio_index(model, names):
+    """Configuration and velocity index of each named joint, checking 1:1 single DOFs."""
+    if model.nq != len(names) or model.nv != len(names):
+        sys.exit(f"Pinocchio model has nq = {model.nq}, nv = {model.nv}; expected {len(names)}")
+    iq, iv = [], []
+    for name in names:
+        if not model.existJointName(name):
+            sys.exit(f"Pinocchio model has no joint named {name!r}")
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq != 1 or joint.nv != 1:
+            sys.exit(f"Pinocchio joint {name!r} has nq = {joint.nq}, nv = {joint.nv}")
+        iq.append(joint.idx_q)
+        iv.append(joint.idx_v)
+    return np.array(iq), np.array(iv)
+
+
+def mujoco_index(model, names):
+    if model.nq != len(names) or model.nv != len(names):
+        sys.exit(f"MuJoCo model has nq = {model.nq}, nv = {model.nv}; expected {len(names)}")
+    iq, iv = [], []
+    for name in names:
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            sys.exit(f"MuJoCo model has no joint named {name!r}")
+        iq.append(model.jnt_qposadr[j])
+        iv.append(model.jnt_dofadr[j])
+    return np.array(iq), np.array(iv)
+
+
+def full_mass_matrix(model, data):
+    m = np.zeros((model.nv, model.nv))
+    try:
+        mujoco.mj_fullM(model, data, m)  # MuJoCo >= 4
+    except TypeError:
+        mujoco.mj_fullM(model, m, data.qM)  # MuJoCo 2.x and 3.x
+    return m
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--nmsim", required=True)
+    p.add_argument("--model", required=True)
+    p.add_argument("--urdf", required=True)
+    p.add_argument("--mjcf", required=True)
+    p.add_argument("--gravity", type=float, nargs=3, required=True)
+    p.add_argument("--samples", type=int, default=20)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--workdir", required=True)
+    p.add_argument("--summary", required=True)
+    p.add_argument("--tolerance", type=float, default=1e-8)
+    a = p.parse_args()
+
+    rng = np.random.default_rng(a.seed)
+    pm = pin.buildModelFromUrdf(a.urdf)
+    pm.gravity.linear = np.array(a.gravity)
+    pd = pm.createData()
+    mm = mujoco.MjModel.from_xml_path(a.mjcf)
+    md = mujoco.MjData(mm)
+    if not np.allclose(mm.opt.gravity, a.gravity, rtol=0, atol=0):
+        sys.exit(f"MJCF gravity {mm.opt.gravity} differs from the model's {a.gravity}")
+
+    # The coordinate names, from nmsim itself.
+    probe = run_nmsim(a.nmsim, "eval", a.model, {"q": [0.0] * pm.nq, "u": [0.0] * pm.nv},
+                      f"{a.workdir}/{a.model}-probe.json")
+    names = probe["coordinates"]
+    n = len(names)
+    pin_q, pin_v = pinocchio_index(pm, names)
+    mj_q, mj_v = mujoco_index(mm, names)
+
+    states = []
+    for _ in range(a.samples):
+        states.append({
+            "q": rng.uniform(-1.5, 1.5, n).tolist(),
+            "u": rng.uniform(-2.0, 2.0, n).tolist(),
+            "udot": rng.uniform(-3.0, 3.0, n).tolist(),
+        })
+    ours = run_nmsim(a.nmsim, "eval", a.model,
+                     [{"q": s["q"], "u": s["u"]} for s in states],
+                     f"{a.workdir}/{a.model}-eval.json")
+    inverse = run_nmsim(a.nmsim, "inverse", a.model, states,
+                        f"{a.workdir}/{a.model}-inverse.json")
+
+    worst = {peer: {k: 0.0 for k in ("mass_matrix", "forcing", "udot", "inverse")}
+             for peer in ("pinocchio", "mujoco")}
+
+    def record(peer, quantity, value):
+        worst[peer][quantity] = max(worst[peer][quantity], value)
+
+    for s, e, inv in zip(states, ours, inverse):
+        q, u, udot = (np.array(s[k]) for k in ("q", "u", "udot"))
+        m_ours = np.array(e["mass_matrix"])
+        f_ours = np.array(e["forcing"])
+        a_ours = np.array(e["udot"])
+        tau_ours = np.array(inv["tau"])
+
+        # Pinocchio, in its own ordering, mapped back to ours.
+        qp = np.zeros(pm.nq); qp[pin_q] = q
+        vp = np.zeros(pm.nv); vp[pin_v] = u
+        ap = np.zeros(pm.nv); ap[pin_v] = udot
+        mp = pin.crba(pm, pd, qp)
+        mp = np.triu(mp) + np.triu(mp, 1).T
+        record("pinocchio", "mass_matrix", relative(m_ours, mp[np.ix_(pin_v, pin_v)]))
+        record("pinocchio", "inverse", relative(tau_ours, pin.rnea(pm, pd, qp, vp, ap)[pin_v]))
+        record("pinocchio", "forcing",
+               relative(f_ours, -pin.rnea(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
+        record("pinocchio", "udot",
+               relative(a_ours, pin.aba(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
+
+        # MuJoCo.
+        md.qpos[:] = 0.0; md.qpos[mj_q] = q
+        md.qvel[:] = 0.0; md.qvel[mj_v] = u
+        md.qfrc_applied[:] = 0.0
+        md.ctrl[:] = 0.0
+        mujoco.mj_forward(mm, md)
+        mf = full_mass_matrix(mm, md)
+        record("mujoco", "mass_matrix", relative(m_ours, mf[np.ix_(mj_v, mj_v)]))
+        record("mujoco", "forcing", relative(f_ours, -md.qfrc_bias[mj_v]))
+        record("mujoco", "udot", relative(a_ours, md.qacc[mj_v]))
+        md.qacc[:] = 0.0; md.qacc[mj_v] = udot
+        mujoco.mj_inverse(mm, md)
+        record("mujoco", "inverse", relative(tau_ours, md.qfrc_inverse[mj_v]))
+
+    summary = {
+        "model": a.model,
+        "n_q": n,
+        "samples": a.samples,
+        "pinocchio_version": pin.__version__,
+        "mujoco_version": mujoco.__version__,
+        "worst": worst,
+    }
+    with open(a.summary, "w") as f:
+        json.dump(summary, f, indent=2)
+    failed = False
+    for peer, quantities in worst.items():
+        cells = "  ".join(f"{k} {v:8.1e}" for k, v in quantities.items())
+        bad = max(quantities.values()) > a.tolerance
+        failed |= bad
+        print(f"{a.model:<16} {peer:<10} {cells}  {'FAIL' if bad else 'ok'}", flush=True)
+    sys.exit(1 if failed else 0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,183 @@
+//! `cargo xtask crosscheck`: compare every generated model with Pinocchio and MuJoCo.
+//!
+//! Steps: make a Python virtual environment in `target/crosscheck-venv` with `pin`, `mujoco`
+//! and `numpy` (once; a stamp file records a finished install), build `nmsim` in release
+//! mode, export each generated model to URDF and MJCF into `target/crosscheck/`, and run
+//! `xtask/crosscheck/crosscheck.py` on it. The script compares the mass matrix, the forcing,
+//! the forward-dynamics accelerations and the inverse dynamics at random states and prints the
+//! worst relative difference per peer; any above the tolerance fails the command. Needs
+//! `python3` and network access to the Python package index on the first run; not part of
+//! `cargo test`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Python packages the script imports.
+const PACKAGES: &[&str] = &["pin", "mujoco", "numpy"];
+
+/// Arguments of `cargo xtask crosscheck`.
+#[derive(Debug, clap::Args)]
+pub struct CrosscheckArgs {
+    /// Random states per model.
+    #[arg(long, default_value_t = 20)]
+    pub samples: usize,
+    /// Seed of the random states.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Largest accepted relative difference.
+    #[arg(long, default_value_t = 1e-8)]
+    pub tolerance: f64,
+    /// Only these models (comma-separated); all generated models when absent.
+    #[arg(long, value_delimiter = ',')]
+    pub models: Option<Vec<String>>,
+}
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask sits in the workspace")
+        .to_path_buf()
+}
+
+/// Run `command`, failing with its standard error if it fails.
+fn run_checked(command: &mut Command, what: &str) -> Result<String, String> {
+    let output = command
+        .output()
+        .map_err(|e| format!("{what}: cannot start {:?}: {e}", command.get_program()))?;
+    if !output.status.success() {
+        return Err(format!(
+            "{what} failed ({}):\n{}{}",
+            output.status,
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).into_owned())
+}
+
+/// The virtual environment's Python, creating the environment and installing the packages
+/// if needed.
+fn python(root: &Path) -> Result<PathBuf, String> {
+    let venv = root.join("target").join("crosscheck-venv");
+    let python = venv.join("bin").join("python");
+    let stamp = venv.join("nmsim-packages-installed");
+    if !python.exists() {
+        eprintln!("creating {}", venv.display());
+        run_checked(
+            Command::new("python3").arg("-m").arg("venv").arg(&venv),
+            "python3 -m venv",
+        )?;
+    }
+    if !stamp.exists() {
+        eprintln!("installing {} into {}", PACKAGES.join(", "), venv.display());
+        run_checked(
+            Command::new(&python)
+                .args(["-m", "pip", "install", "--quiet"])
+                .args(PACKAGES),
+            "pip install",
+        )?;
+        std::fs::write(&stamp, PACKAGES.join("\n"))
+            .map_err(|e| format!("cannot write {}: {e}", stamp.display()))?;
+    }
+    Ok(python)
+}
+
+/// Build `nmsim` in release mode and return the binary's path.
+fn build_nmsim(root: &Path) -> Result<PathBuf, String> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    eprintln!("building nmsim (release)");
+    run_checked(
+        Command::new(cargo)
+            .current_dir(root)
+            .args(["build", "--release", "--quiet", "-p", "nmsim"]),
+        "cargo build --release -p nmsim",
+    )?;
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .map(|t| if t.is_absolute() { t } else { root.join(t) })
+        .unwrap_or_else(|| root.join("target"));
+    Ok(target.join("release").join("nmsim"))
+}
+
+/// Run the cross-check.
+pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
+    let root = workspace_root();
+    let python = python(&root)?;
+    let nmsim = build_nmsim(&root)?;
+    let work = root.join("target").join("crosscheck");
+    std::fs::create_dir_all(&work).map_err(|e| format!("cannot create {}: {e}", work.display()))?;
+    let listed = run_checked(Command::new(&nmsim).args(["list", "--names"]), "nmsim list")?;
+    let available: Vec<String> = listed.lines().map(str::to_string).collect();
+    let models = match &args.models {
+        Some(chosen) => {
+            for m in chosen {
+                if !available.contains(m) {
+                    return Err(format!(
+                        "unknown model `{m}`; generated models: {}",
+                        available.join(", ")
+                    ));
+                }
+            }
+            chosen.clone()
+        }
+        None => available,
+    };
+    if models.is_empty() {
+        return Err("no generated models: run `cargo xtask codegen`".to_string());
+    }
+    let script = root.join("xtask").join("crosscheck").join("crosscheck.py");
+    let mut failed = Vec::new();
+    println!(
+        "worst relative difference over {} random states (tolerance {:e})",
+        args.samples, args.tolerance
+    );
+    for model in &models {
+        let model_file = root.join("models").join(format!("{model}.toml"));
+        let tree = modelc::model::load(&model_file)
+            .map_err(|d| format!("{d}"))?
+            .tree();
+        let urdf = work.join(format!("{model}.urdf"));
+        let mjcf = work.join(format!("{model}.xml"));
+        for (format, path) in [("urdf", &urdf), ("mjcf", &mjcf)] {
+            run_checked(
+                Command::new(&nmsim)
+                    .args(["export", "--model", model, "--format", format, "--out"])
+                    .arg(path),
+                &format!("nmsim export {model} {format}"),
+            )?;
+        }
+        let [gx, gy, gz] = tree.gravity.map(|g| format!("{g:e}"));
+        let status = Command::new(&python)
+            .arg(&script)
+            .arg("--nmsim")
+            .arg(&nmsim)
+            .args(["--model", model])
+            .arg("--urdf")
+            .arg(&urdf)
+            .arg("--mjcf")
+            .arg(&mjcf)
+            .args(["--gravity", &gx, &gy, &gz])
+            .args(["--samples", &args.samples.to_string()])
+            .args(["--seed", &args.seed.to_string()])
+            .args(["--tolerance", &format!("{:e}", args.tolerance)])
+            .arg("--workdir")
+            .arg(&work)
+            .arg("--summary")
+            .arg(work.join(format!("{model}.json")))
+            .status()
+            .map_err(|e| format!("cannot run {}: {e}", python.display()))?;
+        if !status.success() {
+            failed.push(model.clone());
+        }
+    }
+    if failed.is_empty() {
+        println!("all {} models agree with Pinocchio and MuJoCo", models.len());
+        Ok(())
+    } else {
+        Err(format!(
+            "cross-check failed for {} (summaries in {})",
+            failed.join(", "),
+            work.display()
+        ))
+    }
+}
