@@ -383,12 +383,11 @@ fn simulate_writes_a_sto_file_and_a_small_swing_returns_after_one_period() {
     assert_eq!(rows[0], [0.0, theta0, 0.0]);
     let last = rows.last().unwrap();
     assert_eq!(last[0], period);
-    // After one small-angle period the swing is back where it started (to O(θ0³)).
-    assert!(
-        (last[1] - theta0).abs() < 1e-8 * theta0.max(1e-3) * 1e3,
-        "θ(T) = {}",
-        last[1]
-    );
+    // After one small-angle period the swing is back where it started: the amplitude's effect
+    // on the period (a phase lag of about 2π θ0²/16) moves θ by ~θ0 · 1e-13 and θ' by ~1e-9,
+    // the integration tolerance (rtol 1e-8) both by ~1e-11.
+    assert!((last[1] - theta0).abs() < 1e-10, "θ(T) = {}", last[1]);
+    assert!(last[2].abs() < 1e-8, "θ'(T) = {}", last[2]);
 }
 
 #[test]
