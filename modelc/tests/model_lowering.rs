@@ -571,3 +571,50 @@ coordinates = ["b1", "b2", "b3"]
     assert_eq!(tree.links[b.link].name, "b");
     assert_eq!(tree.links[b.link - 1].name, "j2:b3");
 }
+
+#[test]
+fn steps_and_sections_may_be_written_as_arrays_of_tables_or_inline() {
+    // Sections may be inline arrays of tables, and `[[joints.steps]]` tables append steps to
+    // the last joint.
+    let source = r#"
+bodies = [{ name = "a", mass = 1, inertia = [1, 1, 1] }]
+
+[model]
+name = "forms"
+
+[[joints]]
+name = "j"
+type = "sequence"
+parent = "ground"
+child = "a"
+
+[[joints.steps]]
+rotate = [0, 0, 1]
+coordinate = "q1"
+
+[[joints.steps]]
+offset = [1, 0, 0]
+
+[[joints.steps]]
+rotate_fixed_deg = [0, 0, 1]
+angle = 90
+"#;
+    let tree = model(source).tree();
+    assert_eq!(tree.coordinates, ["q1"]);
+    // The trailing offset and fixed rotation put the body on a Fixed link.
+    assert_eq!(tree.links.len(), 2);
+    assert_eq!(tree.links[1].joint, LinkJoint::Fixed);
+    let (r, p) = body_pose(&tree, &[std::f64::consts::FRAC_PI_2], "a");
+    assert_vec(p, [0.0, 1.0, 0.0]);
+    assert_mat(r, axis_angle(Z, std::f64::consts::PI));
+
+    // After a `[model]` header, `bodies = [...]` belongs to the model table: an unknown key.
+    let misplaced = "[model]\nname = \"forms\"\nbodies = []\n";
+    let errors = parse(misplaced, "forms.toml").unwrap_err();
+    assert!(
+        errors
+            .to_string()
+            .contains("3:1: error: [model]: unknown key `bodies`"),
+        "{errors}"
+    );
+}
