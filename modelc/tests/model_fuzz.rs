@@ -122,3 +122,45 @@ proptest! {
         check_positions(&out.join("\n"));
     }
 }
+
+/// `R diag(m) Rᵀ` for the rotation `R` about unit `axis` by `angle`, as `[Ixx, Iyy, Izz, Ixy,
+/// Ixz, Iyz]`.
+fn rotated_inertia(moments: [f64; 3], axis: [f64; 3], angle: f64) -> [f64; 6] {
+    let r = runtime::tree::axis_angle(axis, angle);
+    let mut t = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            t[i][j] = (0..3).map(|k| r[i][k] * moments[k] * r[j][k]).sum();
+        }
+    }
+    [t[0][0], t[1][1], t[2][2], t[0][1], t[0][2], t[1][2]]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The validator judges a tensor by its principal moments, whatever its orientation in
+    /// the body frame.
+    #[test]
+    fn inertia_is_accepted_iff_its_principal_moments_are_physical(
+        moments in prop::array::uniform3(-0.5f64..2.0),
+        axis in prop::array::uniform3(-1.0f64..1.0),
+        angle in -3.0f64..3.0,
+    ) {
+        let n = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
+        prop_assume!(n > 0.1);
+        let axis = axis.map(|a| a / n);
+        let mut sorted = moments;
+        sorted.sort_by(f64::total_cmp);
+        // Stay clear of the boundaries, where rounding decides.
+        prop_assume!(sorted[0].abs() > 1e-3);
+        prop_assume!((sorted[2] - sorted[0] - sorted[1]).abs() > 1e-3);
+        let physical = sorted[0] > 0.0 && sorted[2] <= sorted[0] + sorted[1];
+        let inertia = rotated_inertia(moments, axis, angle);
+        let source = format!(
+            "[model]\nname = \"m\"\n[[bodies]]\nname = \"b\"\nmass = 1\ninertia = {inertia:?}\n[[joints]]\nname = \"j\"\ntype = \"weld\"\nparent = \"ground\"\nchild = \"b\"\n"
+        );
+        let result = parse(&source, "inertia.toml");
+        prop_assert_eq!(result.is_ok(), physical, "{:?} {:?}", sorted, result.err().map(|e| e.to_string()));
+    }
+}
