@@ -1198,3 +1198,30 @@ fn build(
         points,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_numbers_have_six_significant_digits_without_trailing_zeros() {
+        assert_eq!(short(3.0), "3");
+        assert_eq!(short(0.02), "0.02");
+        assert_eq!(short(-1.2), "-1.2");
+        assert_eq!(short(0.0123456789), "0.0123457");
+        assert_eq!(short(123456.7), "123457");
+        assert_eq!(short(1.5e-5), "1.5e-5");
+        assert_eq!(short(2.5e7), "2.5e7");
+        assert_eq!(short(0.0), "0");
+    }
+
+    #[test]
+    fn identifiers() {
+        for good in ["a", "hip_flexion_r", "L5_S1", "_x", "q1"] {
+            assert!(is_identifier(good), "{good}");
+        }
+        for bad in ["", "1a", "knee angle", "a-b", "a:b", "é"] {
+            assert!(!is_identifier(bad), "{bad}");
+        }
+    }
+}
