@@ -126,11 +126,6 @@ impl Report {
         self.errors.is_empty()
     }
 
-    /// Number of errors recorded so far.
-    pub fn len(&self) -> usize {
-        self.errors.len()
-    }
-
     /// Positioned diagnostics in source order (errors at the same place keep their order).
     pub fn into_diagnostics(self, file: &str, lines: &LineIndex) -> Diagnostics {
         let mut errors = self.errors;

@@ -2,8 +2,8 @@
 //!
 //! The pipeline has three stages, one module each:
 //!
-//! * [`syntax`]: TOML text to a tree of values with byte spans, and typed readers of tables;
-//! * [`validate`]: the tree to a validated [`Model`], collecting every error it finds
+//! * `syntax`: TOML text to a tree of values with byte spans, and typed readers of tables;
+//! * `validate`: the tree to a validated [`Model`], collecting every error it finds
 //!   (unknown keys, wrong types, unknown or duplicate names, a joint graph that is not a tree
 //!   listed parents first, mass properties that are not physical);
 //! * [`lower`]: the [`Model`] to the kinematic tree of single-axis links,
@@ -16,8 +16,8 @@
 pub mod diagnostics;
 mod linalg;
 pub mod lower;
-pub mod syntax;
-pub mod validate;
+mod syntax;
+mod validate;
 
 pub use diagnostics::{Diagnostic, Diagnostics};
 use runtime::tree::{Mat3, Vec3};

@@ -55,14 +55,6 @@ impl Node {
             NodeKind::Table(_) => "a table".to_string(),
         }
     }
-
-    /// The table, if this is one.
-    pub fn as_table(&self) -> Option<&Table> {
-        match &self.kind {
-            NodeKind::Table(table) => Some(table),
-            _ => None,
-        }
-    }
 }
 
 impl Table {
@@ -403,7 +395,10 @@ mod tests {
         let source = "[model]\nname = \"x\"\n[[bodies]]\nmass = 1.5\n";
         let root = parse_toml(source).unwrap();
         let model = root.get("model").unwrap();
-        let name = model.value.as_table().unwrap().get("name").unwrap();
+        let NodeKind::Table(model) = &model.value.kind else {
+            panic!("table expected")
+        };
+        let name = model.get("name").unwrap();
         assert_eq!(&source[name.key_span.start..name.key_span.end], "name");
         assert_eq!(&source[name.value.span.start..name.value.span.end], "\"x\"");
         let bodies = root.get("bodies").unwrap();

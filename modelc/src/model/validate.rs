@@ -69,9 +69,8 @@ pub struct ModelDecl {
     pub gravity: Option<Vec3>,
 }
 
-/// One `[[bodies]]` entry; `props` is `None` if a mass property had an error.
+/// One `[[bodies]]` entry; a field is `None` if it was missing or had an error.
 pub struct BodyDecl {
-    pub span: Span,
     pub name: Option<Name>,
     pub mass: Option<f64>,
     pub com: Option<Vec3>,
@@ -96,7 +95,6 @@ pub struct JointDecl {
 
 /// One `[[points]]` entry.
 pub struct PointDecl {
-    pub span: Span,
     pub name: Option<Name>,
     pub body: Option<Name>,
     pub position: Option<Vec3>,
@@ -419,7 +417,6 @@ fn decode_body(table: &Table, span: Span, index: usize, decls: &mut Decls, repor
     );
     fields.finish(report, |_| None);
     decls.bodies.push(BodyDecl {
-        span,
         name,
         mass,
         com,
@@ -812,7 +809,6 @@ fn decode_point(table: &Table, span: Span, index: usize, decls: &mut Decls, repo
         .map(|f| f.unwrap_or(false));
     fields.finish(report, |_| None);
     decls.points.push(PointDecl {
-        span,
         name: point_name,
         body,
         position,
