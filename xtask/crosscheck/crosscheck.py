@@ -88,7 +88,8 @@ def main():
     p.add_argument("--model", required=True)
     p.add_argument("--urdf", required=True)
     p.add_argument("--mjcf", required=True)
-    p.add_argument("--gravity", type=float, nargs=3, required=True)
+    p.add_argument("--gravity", required=True, help="gx,gy,gz (m/s^2), as --gravity=...",
+                   type=lambda s: [float(x) for x in s.split(",")])
     p.add_argument("--samples", type=int, default=20)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--workdir", required=True)
@@ -96,6 +97,8 @@ def main():
     p.add_argument("--tolerance", type=float, default=1e-8)
     a = p.parse_args()
 
+    if len(a.gravity) != 3:
+        sys.exit(f"--gravity needs three components, got {a.gravity}")
     rng = np.random.default_rng(a.seed)
     pm = pin.buildModelFromUrdf(a.urdf)
     pm.gravity.linear = np.array(a.gravity)

@@ -87,9 +87,13 @@ fn build_nmsim(root: &Path) -> Result<PathBuf, String> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     eprintln!("building nmsim (release)");
     run_checked(
-        Command::new(cargo)
-            .current_dir(root)
-            .args(["build", "--release", "--quiet", "-p", "nmsim"]),
+        Command::new(cargo).current_dir(root).args([
+            "build",
+            "--release",
+            "--quiet",
+            "-p",
+            "nmsim",
+        ]),
         "cargo build --release -p nmsim",
     )?;
     let target = std::env::var_os("CARGO_TARGET_DIR")
@@ -146,7 +150,7 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
                 &format!("nmsim export {model} {format}"),
             )?;
         }
-        let [gx, gy, gz] = tree.gravity.map(|g| format!("{g:e}"));
+        let [gx, gy, gz] = tree.gravity;
         let status = Command::new(&python)
             .arg(&script)
             .arg("--nmsim")
@@ -156,7 +160,7 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
             .arg(&urdf)
             .arg("--mjcf")
             .arg(&mjcf)
-            .args(["--gravity", &gx, &gy, &gz])
+            .arg(format!("--gravity={gx:e},{gy:e},{gz:e}"))
             .args(["--samples", &args.samples.to_string()])
             .args(["--seed", &args.seed.to_string()])
             .args(["--tolerance", &format!("{:e}", args.tolerance)])
@@ -171,7 +175,10 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
         }
     }
     if failed.is_empty() {
-        println!("all {} models agree with Pinocchio and MuJoCo", models.len());
+        println!(
+            "all {} models agree with Pinocchio and MuJoCo",
+            models.len()
+        );
         Ok(())
     } else {
         Err(format!(

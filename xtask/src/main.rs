@@ -1,8 +1,10 @@
 //! Project automation: `cargo xtask <command>`.
 //!
 //! * `codegen [--check]`: compile every `models/*.toml` into `generated/src/`.
+//! * `crosscheck`: compare every generated model with Pinocchio and MuJoCo (see `crosscheck.rs`).
 
 mod codegen;
+mod crosscheck;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -21,6 +23,8 @@ enum Cmd {
         #[arg(long)]
         check: bool,
     },
+    /// Compare the generated models' mass matrix and inverse dynamics with Pinocchio and MuJoCo.
+    Crosscheck(crosscheck::CrosscheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -34,6 +38,7 @@ fn main() -> ExitCode {
                 );
             }
         }),
+        Cmd::Crosscheck(args) => crosscheck::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
