@@ -101,6 +101,38 @@ fn eval_on_the_pendulum_prints_the_mass_matrix_forcing_and_acceleration() {
     );
     let udot = value["udot"][0].as_f64().unwrap();
     assert!((udot - expected / i_pivot).abs() < 1e-13);
+    // The bob sits at the centre of mass, d from the pivot: (d sin θ, -d cos θ, 0).
+    assert_eq!(value["points"], serde_json::json!(["bob"]));
+    let (s, c) = 0.5f64.sin_cos();
+    let expected_position = [d * s, -d * c, 0.0];
+    let expected_velocity = [d * c * 1.0, d * s * 1.0, 0.0];
+    for k in 0..3 {
+        let p = value["point_positions"][0][k].as_f64().unwrap();
+        let v = value["point_velocities"][0][k].as_f64().unwrap();
+        let com = value["center_of_mass"][k].as_f64().unwrap();
+        assert!(
+            (p - expected_position[k]).abs() < 1e-14,
+            "position[{k}] = {p}"
+        );
+        assert!(
+            (v - expected_velocity[k]).abs() < 1e-14,
+            "velocity[{k}] = {v}"
+        );
+        assert!(
+            (com - expected_position[k]).abs() < 1e-14,
+            "com[{k}] = {com}"
+        );
+    }
+    let kinetic = value["kinetic_energy"].as_f64().unwrap();
+    assert!(
+        (kinetic - 0.5 * i_pivot).abs() < 1e-14,
+        "kinetic energy {kinetic}"
+    );
+    let potential = value["potential_energy"].as_f64().unwrap();
+    assert!(
+        (potential + m * g * d * c).abs() < 1e-13,
+        "potential energy {potential}"
+    );
 }
 
 #[test]

@@ -9,6 +9,10 @@ forces tau = M u' - F, then evaluates the same quantities with
 * MuJoCo: M from mj_fullM after mj_forward, tau from mj_inverse's qfrc_inverse,
   F = -qfrc_bias, u' from qacc with no constraints, damping or armature.
 
+It also compares the kinematic outputs: the whole-body centre of mass and the kinetic and
+potential energy with both peers, and the named points' positions and velocities with MuJoCo's
+sites (site_xpos, mj_objectVelocity).
+
 Coordinates are matched by joint name (the exporters name each joint after its coordinate),
 so the peers' own joint order does not matter. Writes a JSON summary with the worst relative
 difference, max |ours - peer| / max(max |ours|, max |peer|), per peer and quantity.
@@ -129,8 +133,17 @@ def main():
     inverse = run_nmsim(a.nmsim, "inverse", a.model, states,
                         f"{a.workdir}/{a.model}-inverse.json")
 
-    worst = {peer: {k: 0.0 for k in ("mass_matrix", "forcing", "udot", "inverse")}
-             for peer in ("pinocchio", "mujoco")}
+    quantities = ("mass_matrix", "forcing", "udot", "inverse", "com", "energy")
+    worst = {peer: {k: 0.0 for k in quantities} for peer in ("pinocchio", "mujoco")}
+    points = probe["points"]
+    sites = []
+    for name in points:
+        site = mujoco.mj_name2id(mm, mujoco.mjtObj.mjOBJ_SITE, name)
+        if site < 0:
+            sys.exit(f"MuJoCo model has no site named {name!r}")
+        sites.append(site)
+    if points:
+        worst["mujoco"]["points"] = 0.0
 
     def record(peer, quantity, value):
         worst[peer][quantity] = max(worst[peer][quantity], value)
@@ -154,6 +167,11 @@ def main():
                relative(f_ours, -pin.rnea(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
         record("pinocchio", "udot",
                relative(a_ours, pin.aba(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
+        record("pinocchio", "com", relative(e["center_of_mass"], pin.centerOfMass(pm, pd, qp)))
+        energy_ours = [e["kinetic_energy"], e["potential_energy"]]
+        energy_pin = [pin.computeKineticEnergy(pm, pd, qp, vp),
+                      pin.computePotentialEnergy(pm, pd, qp)]
+        record("pinocchio", "energy", relative(energy_ours, energy_pin))
 
         # MuJoCo.
         md.qpos[:] = 0.0; md.qpos[mj_q] = q
@@ -165,6 +183,17 @@ def main():
         record("mujoco", "mass_matrix", relative(m_ours, mf[np.ix_(mj_v, mj_v)]))
         record("mujoco", "forcing", relative(f_ours, -md.qfrc_bias[mj_v]))
         record("mujoco", "udot", relative(a_ours, md.qacc[mj_v]))
+        record("mujoco", "com", relative(e["center_of_mass"], md.subtree_com[0]))
+        record("mujoco", "energy", relative(energy_ours, [md.energy[1], md.energy[0]]))
+        if points:
+            velocity = np.zeros(6)
+            mj_points = []
+            for site in sites:
+                # Linear velocity at the site, in the world frame: entries 3..6.
+                mujoco.mj_objectVelocity(mm, md, mujoco.mjtObj.mjOBJ_SITE, site, velocity, 0)
+                mj_points.append(np.concatenate([md.site_xpos[site], velocity[3:]]))
+            ours_points = np.hstack([e["point_positions"], e["point_velocities"]])
+            record("mujoco", "points", relative(ours_points, mj_points))
         md.qacc[:] = 0.0; md.qacc[mj_v] = udot
         mujoco.mj_inverse(mm, md)
         record("mujoco", "inverse", relative(tau_ours, md.qfrc_inverse[mj_v]))
@@ -181,7 +210,7 @@ def main():
         json.dump(summary, f, indent=2)
     failed = False
     for peer, quantities in worst.items():
-        cells = "  ".join(f"{k} {v:8.1e}" for k, v in quantities.items())
+        cells = "  ".join(f"{k} {v:7.1e}" for k, v in quantities.items())
         bad = max(quantities.values()) > a.tolerance
         failed |= bad
         print(f"{a.model:<16} {peer:<10} {cells}  {'FAIL' if bad else 'ok'}", flush=True)

@@ -50,6 +50,18 @@ pub struct Evaluation {
     pub forcing: Vec<f64>,
     /// `u' = M⁻¹ F`.
     pub udot: Vec<f64>,
+    /// Named point names, the order of `point_positions` and `point_velocities`.
+    pub points: Vec<String>,
+    /// Ground-frame positions of the named points (m).
+    pub point_positions: Vec<[f64; 3]>,
+    /// Ground-frame velocities of the named points (m/s).
+    pub point_velocities: Vec<[f64; 3]>,
+    /// Whole-body centre of mass in the ground frame (m).
+    pub center_of_mass: [f64; 3],
+    /// Kinetic energy (J).
+    pub kinetic_energy: f64,
+    /// Potential energy `-m g · r_com` (J).
+    pub potential_energy: f64,
 }
 
 /// Inverse dynamics at one state.
@@ -84,6 +96,12 @@ pub fn evaluate(
     data.u.copy_from_slice(u);
     data.tau.copy_from_slice(tau);
     forward_dynamics(sys, &mut data)?;
+    let n_points = sys.point_names().len();
+    let mut point_positions = vec![[0.0; 3]; n_points];
+    let mut point_velocities = vec![[0.0; 3]; n_points];
+    sys.point_positions(q, &mut point_positions);
+    sys.point_velocities(q, u, &mut point_velocities);
+    let energy = sys.energy(q, u);
     Ok(Evaluation {
         model: sys.name().to_string(),
         coordinates: names(sys),
@@ -93,6 +111,12 @@ pub fn evaluate(
         mass_matrix: data.mass_matrix.chunks(n).map(<[f64]>::to_vec).collect(),
         forcing: data.forcing,
         udot: data.udot,
+        points: sys.point_names().iter().map(|s| s.to_string()).collect(),
+        point_positions,
+        point_velocities,
+        center_of_mass: sys.center_of_mass(q),
+        kinetic_energy: energy.kinetic,
+        potential_energy: energy.potential,
     })
 }
 
@@ -200,6 +224,8 @@ mod tests {
         assert_eq!(e.forcing, vec![f]);
         assert!((e.udot[0] - f / p.pivot_inertia()).abs() < 1e-15);
         assert_eq!(e.coordinates, ["theta"]);
+        assert_eq!(e.center_of_mass, p.center_of_mass(&[0.7]));
+        assert_eq!(e.kinetic_energy, 0.5 * p.pivot_inertia() * 1.3 * 1.3);
     }
 
     #[test]

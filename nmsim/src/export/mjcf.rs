@@ -9,8 +9,10 @@
 //! applies a body's joints one after another in the moving frame). A fixed link is a body
 //! without a joint. The compiler is told not to derive inertia from geometry (there is none) and
 //! nothing bounds or balances the inertias, so MuJoCo sees the tree's exact mass properties.
-//! Gravity goes in `<option>`. Joints have no range, armature, damping, stiffness or friction
-//! loss, so `qfrc_inverse` is `M qacc + bias`.
+//! Gravity goes in `<option>`, with the energy flag on so `mjData.energy` is computed. Joints
+//! have no range, armature, damping, stiffness or friction loss, so `qfrc_inverse` is
+//! `M qacc + bias`. Named points become `<site>`s of their body (points are always on bodies,
+//! and bodies carry mass, so they never sit on a merged massless link).
 
 use super::{check, escape, joint_name, nums, quaternion, ExportError};
 use runtime::tree::{LinkJoint, Mat3, Tree, Vec3, IDENTITY};
@@ -79,7 +81,7 @@ pub fn to_mjcf(tree: &Tree) -> Result<String, ExportError> {
         r#"  <compiler angle="radian" inertiafromgeom="false" balanceinertia="false" boundmass="0" boundinertia="0" autolimits="true"/>"#
     );
     let _ = writeln!(s, r#"  <option gravity="{}">"#, nums(&tree.gravity));
-    let _ = writeln!(s, r#"    <flag contact="disable"/>"#);
+    let _ = writeln!(s, r#"    <flag contact="disable" energy="enable"/>"#);
     let _ = writeln!(s, "  </option>");
     let _ = writeln!(s, "  <worldbody>");
     for &root in &roots {
@@ -151,6 +153,14 @@ fn write_body(tree: &Tree, children: &[Vec<usize>], first: usize, depth: usize, 
             nums(&link.com),
             nums(&[link.mass]),
             nums(&[i[0][0], i[1][1], i[2][2], i[0][1], i[0][2], i[1][2]])
+        );
+    }
+    for point in tree.points.iter().filter(|p| p.link == last) {
+        let _ = writeln!(
+            s,
+            r#"{pad}  <site name="{}" pos="{}"/>"#,
+            escape(&point.name),
+            nums(&point.position)
         );
     }
     for &child in &children[last] {
@@ -262,6 +272,28 @@ mod tests {
                     assert!((got - want).abs() < 1e-14, "{}", link.name);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn points_become_sites_of_their_bodies() {
+        let tree = sample_tree();
+        let text = to_mjcf(&tree).unwrap();
+        let doc = roxmltree::Document::parse(&text).unwrap();
+        for point in &tree.points {
+            let site = doc
+                .descendants()
+                .find(|n| n.has_tag_name("site") && n.attribute("name") == Some(&point.name))
+                .unwrap();
+            let body = site.parent_element().unwrap();
+            assert_eq!(
+                body.attribute("name"),
+                Some(tree.links[point.link].name.as_str())
+            );
+            assert_eq!(
+                parse_vec(site.attribute("pos").unwrap()),
+                point.position.to_vec()
+            );
         }
     }
 

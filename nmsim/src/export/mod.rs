@@ -100,6 +100,23 @@ pub(crate) fn check(tree: &Tree) -> Result<(), ExportError> {
             return Err(non_finite("inertia"));
         }
     }
+    let mut points = std::collections::BTreeSet::new();
+    for point in &tree.points {
+        if !points.insert(point.name.as_str()) {
+            return Err(ExportError::DuplicateName {
+                model: tree.name.clone(),
+                kind: "points",
+                name: point.name.clone(),
+            });
+        }
+        if !point.position.iter().all(|x| x.is_finite()) {
+            return Err(ExportError::NonFinite {
+                model: tree.name.clone(),
+                link: tree.links[point.link].name.clone(),
+                what: "point position",
+            });
+        }
+    }
     Ok(())
 }
 
@@ -204,7 +221,7 @@ pub(crate) fn quaternion(r: &Mat3) -> [f64; 4] {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use runtime::tree::{axis_angle, Link, LinkJoint, Tree, TreeBody, Vec3, IDENTITY};
+    use runtime::tree::{axis_angle, Link, LinkJoint, Tree, TreeBody, TreePoint, Vec3, IDENTITY};
 
     pub(crate) fn matmul(a: &Mat3, b: &Mat3) -> Mat3 {
         let mut c = [[0.0; 3]; 3];
@@ -449,7 +466,20 @@ pub(crate) mod tests {
                     link: i + 2,
                 })
                 .collect(),
-            points: vec![],
+            points: vec![
+                TreePoint {
+                    name: "nose".to_string(),
+                    link: 3,
+                    position: [0.0, 0.1, 0.12],
+                    accepts_force: false,
+                },
+                TreePoint {
+                    name: "hand".to_string(),
+                    link: 4,
+                    position: [0.0, -0.5, 0.0],
+                    accepts_force: true,
+                },
+            ],
         }
     }
 
