@@ -3,7 +3,7 @@
 //! Planar double pendulum about z: l1 = 1.0 m, m1 = 1.0 kg; l2 = 0.8 m, m2 = 0.6 kg
 //!
 //! 2 coordinates, 2 bodies, 2 points (0 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 151 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 147 operations in all.
 #![allow(
     clippy::all,
     clippy::pedantic,
@@ -48,19 +48,15 @@ pub const TOTAL_MASS: f64 = 1.6;
 pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 4]) {
     let q_theta2 = q[1];
     let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
-    let t1 = cos_q_theta2 + 0.4;
-    let t2 = t1 * t1;
-    let t3 = sin_q_theta2 * sin_q_theta2;
-    let t4 = t2 + t3;
-    let t5 = 0.6 * t4;
-    let t6 = 0.3333333333333333 + t5;
-    let t7 = 0.032 + t6;
-    let t8 = t1 * 0.24;
-    let t9 = 0.032 + t8;
-    m[0] = t7;
-    m[1] = t9;
-    m[2] = t9;
+    let t1 = cos_q_theta2 * 0.24;
+    let t2 = cos_q_theta2 * 0.48;
+    let t3 = 0.6 + t2;
+    let t4 = 0.128 + t3;
+    let t5 = 0.3333333333333333 + t4;
+    let t6 = 0.128 + t1;
+    m[0] = t5;
+    m[1] = t6;
+    m[2] = t6;
     m[3] = 0.128;
 }
 
@@ -96,22 +92,22 @@ pub fn forcing(
     let t11 = t2 * cos_q_theta2;
     let t12 = t10 - t11;
     let t13 = t6 * 0.4;
-    let t14 = cos_q_theta2 + 0.4;
-    let t15 = t6 * t13;
-    let t16 = t5 + t15;
-    let t17 = t4 + t9;
-    let t18 = t12 - t16;
+    let t14 = t6 * t13;
+    let t15 = t5 + t14;
+    let t16 = t4 + t9;
+    let t17 = t12 - t15;
+    let t18 = 0.6 * t16;
     let t19 = 0.6 * t17;
-    let t20 = 0.6 * t18;
-    let t21 = sin_q_theta1 * 4.905;
-    let t22 = tau_theta1 - t21;
-    let t23 = t14 * t19;
-    let t24 = sin_q_theta2 * t20;
-    let t25 = t23 + t24;
-    let t26 = t22 - t25;
-    let t27 = t17 * 0.24;
-    let t28 = tau_theta2 - t27;
-    f[0] = t26;
+    let t20 = sin_q_theta1 * 4.905;
+    let t21 = t16 * 0.24;
+    let t22 = cos_q_theta2 * t18;
+    let t23 = sin_q_theta2 * t19;
+    let t24 = t22 + t23;
+    let t25 = t21 + t24;
+    let t26 = t20 + t25;
+    let t27 = tau_theta1 - t26;
+    let t28 = tau_theta2 - t21;
+    f[0] = t27;
     f[1] = t28;
 }
 

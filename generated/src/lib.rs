@@ -5,6 +5,7 @@ use runtime::system::System;
 pub mod chain;
 pub mod double_pendulum;
 pub mod free_body;
+pub mod kudo_skeleton;
 pub mod pendulum;
 
 /// Every generated model.
@@ -13,6 +14,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &chain::Chain,
         &double_pendulum::DoublePendulum,
         &free_body::FreeBody,
+        &kudo_skeleton::KudoSkeleton,
         &pendulum::Pendulum,
     ]
 }

@@ -28,7 +28,11 @@ fn random_tree(rng: &mut ChaCha8Rng, n_links: usize) -> Tree {
     let mut coordinates = Vec::new();
     let mut coordinate_is_angle = Vec::new();
     for i in 0..n_links {
-        let parent = if i == 0 { None } else { Some(rng.gen_range(0..i)) };
+        let parent = if i == 0 {
+            None
+        } else {
+            Some(rng.gen_range(0..i))
+        };
         let axis = if rng.gen_bool(0.5) {
             let mut a = [0.0; 3];
             a[rng.gen_range(0..3)] = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
@@ -131,53 +135,85 @@ fn mass_matrix_and_forcing_equal_the_recursive_algorithms() {
         if n == 0 {
             continue;
         }
-        let eqs = kane::derive(&tree);
-        let n_force = tree.force_points().len();
-        let mut ws = RbdWorkspace::new(&tree);
-        for _ in 0..5 {
-            let q: Vec<f64> = (0..n).map(|_| rng.gen_range(-3.0..3.0)).collect();
-            let u: Vec<f64> = (0..n).map(|_| rng.gen_range(-2.0..2.0)).collect();
-            let tau: Vec<f64> = (0..n).map(|_| rng.gen_range(-5.0..5.0)).collect();
-            let forces: Vec<[f64; 3]> = (0..n_force)
-                .map(|_| [0, 1, 2].map(|_| rng.gen_range(-10.0..10.0)))
-                .collect();
-            let mut vars = Vec::new();
-            vars.extend(&q);
-            vars.extend(&u);
-            vars.extend(&tau);
-            vars.extend(forces.iter().flatten());
-            let values = eqs.graph.eval_all(&vars);
-            let m_sym: Vec<f64> = eqs.mass_matrix.iter().map(|id| values[id.index()]).collect();
-            let f_sym: Vec<f64> = eqs.forcing.iter().map(|id| values[id.index()]).collect();
-            let mut m_rnea = vec![0.0; n * n];
-            let mut f_rnea = vec![0.0; n];
-            rbd::mass_matrix(&tree, &mut ws, &q, &mut m_rnea);
-            rbd::forcing(&tree, &mut ws, &q, &u, &tau, &forces, &mut f_rnea);
-            let dm = relative_difference(&m_sym, &m_rnea);
-            let df = relative_difference(&f_sym, &f_rnea);
-            assert!(dm < 1e-10, "trial {trial}: mass matrix differs by {dm:e}");
-            assert!(df < 1e-10, "trial {trial}: forcing differs by {df:e}");
-            worst = worst.max(dm).max(df);
+        for formulation in [kane::Formulation::PerBody, kane::Formulation::Composite] {
+            let eqs = kane::derive_with(&tree, formulation);
+            let n_force = tree.force_points().len();
+            let mut ws = RbdWorkspace::new(&tree);
+            for _ in 0..5 {
+                let q: Vec<f64> = (0..n).map(|_| rng.gen_range(-3.0..3.0)).collect();
+                let u: Vec<f64> = (0..n).map(|_| rng.gen_range(-2.0..2.0)).collect();
+                let tau: Vec<f64> = (0..n).map(|_| rng.gen_range(-5.0..5.0)).collect();
+                let forces: Vec<[f64; 3]> = (0..n_force)
+                    .map(|_| [0, 1, 2].map(|_| rng.gen_range(-10.0..10.0)))
+                    .collect();
+                let mut vars = Vec::new();
+                vars.extend(&q);
+                vars.extend(&u);
+                vars.extend(&tau);
+                vars.extend(forces.iter().flatten());
+                let values = eqs.graph.eval_all(&vars);
+                let m_sym: Vec<f64> = eqs
+                    .mass_matrix
+                    .iter()
+                    .map(|id| values[id.index()])
+                    .collect();
+                let f_sym: Vec<f64> = eqs.forcing.iter().map(|id| values[id.index()]).collect();
+                let mut m_rnea = vec![0.0; n * n];
+                let mut f_rnea = vec![0.0; n];
+                rbd::mass_matrix(&tree, &mut ws, &q, &mut m_rnea);
+                rbd::forcing(&tree, &mut ws, &q, &u, &tau, &forces, &mut f_rnea);
+                let dm = relative_difference(&m_sym, &m_rnea);
+                let df = relative_difference(&f_sym, &f_rnea);
+                assert!(
+                    dm < 1e-10,
+                    "trial {trial} {formulation:?}: mass matrix differs by {dm:e}"
+                );
+                assert!(
+                    df < 1e-10,
+                    "trial {trial} {formulation:?}: forcing differs by {df:e}"
+                );
+                worst = worst.max(dm).max(df);
 
-            let energy = rbd::energy(&tree, &mut ws, &q, &u);
-            let ke = values[eqs.kinetic_energy.index()];
-            let pe = values[eqs.potential_energy.index()];
-            assert!((ke - energy.kinetic).abs() < 1e-10 * (1.0 + ke.abs()), "kinetic energy");
-            assert!((pe - energy.potential).abs() < 1e-10 * (1.0 + pe.abs()), "potential energy");
+                let energy = rbd::energy(&tree, &mut ws, &q, &u);
+                let ke = values[eqs.kinetic_energy.index()];
+                let pe = values[eqs.potential_energy.index()];
+                assert!(
+                    (ke - energy.kinetic).abs() < 1e-10 * (1.0 + ke.abs()),
+                    "kinetic energy"
+                );
+                assert!(
+                    (pe - energy.potential).abs() < 1e-10 * (1.0 + pe.abs()),
+                    "potential energy"
+                );
 
-            let mut pos = vec![[0.0; 3]; tree.points.len()];
-            let mut vel = vec![[0.0; 3]; tree.points.len()];
-            rbd::point_positions(&tree, &mut ws, &q, &mut pos);
-            rbd::point_velocities(&tree, &mut ws, &q, &u, &mut vel);
-            for (p, (ps, vs)) in eqs.point_position.iter().zip(&eqs.point_velocity).enumerate() {
-                for c in 0..3 {
-                    assert!((values[ps[c].index()] - pos[p][c]).abs() < 1e-12, "point position");
-                    assert!((values[vs[c].index()] - vel[p][c]).abs() < 1e-11, "point velocity");
+                let mut pos = vec![[0.0; 3]; tree.points.len()];
+                let mut vel = vec![[0.0; 3]; tree.points.len()];
+                rbd::point_positions(&tree, &mut ws, &q, &mut pos);
+                rbd::point_velocities(&tree, &mut ws, &q, &u, &mut vel);
+                for (p, (ps, vs)) in eqs
+                    .point_position
+                    .iter()
+                    .zip(&eqs.point_velocity)
+                    .enumerate()
+                {
+                    for c in 0..3 {
+                        assert!(
+                            (values[ps[c].index()] - pos[p][c]).abs() < 1e-12,
+                            "point position"
+                        );
+                        assert!(
+                            (values[vs[c].index()] - vel[p][c]).abs() < 1e-11,
+                            "point velocity"
+                        );
+                    }
                 }
-            }
-            let com = rbd::center_of_mass(&tree, &mut ws, &q);
-            for c in 0..3 {
-                assert!((values[eqs.center_of_mass[c].index()] - com[c]).abs() < 1e-12, "com");
+                let com = rbd::center_of_mass(&tree, &mut ws, &q);
+                for c in 0..3 {
+                    assert!(
+                        (values[eqs.center_of_mass[c].index()] - com[c]).abs() < 1e-12,
+                        "com"
+                    );
+                }
             }
         }
     }

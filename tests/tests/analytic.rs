@@ -14,7 +14,10 @@ use std::ops::ControlFlow;
 fn link_of(tree: &Tree, k: usize) -> (f64, [f64; 3], [[f64; 3]; 3], [f64; 3]) {
     let l = tree.link_of_coordinate(k).expect("coordinate moves a link");
     let link = &tree.links[l];
-    assert!(link.mass > 0.0, "the test expects the body on the joint's link");
+    assert!(
+        link.mass > 0.0,
+        "the test expects the body on the joint's link"
+    );
     (link.mass, link.com, link.inertia, link.translation)
 }
 
@@ -52,7 +55,10 @@ fn small_angle_pendulum_period() {
     let period = crossings[1] - crossings[0];
     // Finite amplitude lengthens the period by θ₀²/16 ≈ 6e-8 relative.
     let relative = (period - expected).abs() / expected;
-    assert!(relative < 1e-6, "period {period} s, expected {expected} s ({relative:e})");
+    assert!(
+        relative < 1e-6,
+        "period {period} s, expected {expected} s ({relative:e})"
+    );
 }
 
 #[test]
@@ -77,12 +83,21 @@ fn double_pendulum_matches_its_textbook_equations() {
         let m11 = i1 + i2 + m1 * c1 * c1 + m2 * (l1 * l1 + c2 * c2 + 2.0 * l1 * c2 * c2q);
         let m12 = i2 + m2 * (c2 * c2 + l1 * c2 * c2q);
         let m22 = i2 + m2 * c2 * c2;
-        let f1 = h * (2.0 * u[0] * u[1] + u[1] * u[1]) - (m1 * c1 + m2 * l1) * g * s1 - m2 * c2 * g * s12;
+        let f1 = h * (2.0 * u[0] * u[1] + u[1] * u[1])
+            - (m1 * c1 + m2 * l1) * g * s1
+            - m2 * c2 * g * s12;
         let f2 = -h * u[0] * u[0] - m2 * c2 * g * s12;
         sys.mass_matrix(&q, &mut m);
         sys.forcing(&q, &u, &[0.0; 2], &[], &mut f);
-        assert!(relative_difference(&m, &[m11, m12, m12, m22]) < 1e-13, "M = {m:?}");
-        assert!(relative_difference(&f, &[f1, f2]) < 1e-13, "F = {f:?} vs {:?}", [f1, f2]);
+        assert!(
+            relative_difference(&m, &[m11, m12, m12, m22]) < 1e-13,
+            "M = {m:?}"
+        );
+        assert!(
+            relative_difference(&f, &[f1, f2]) < 1e-13,
+            "F = {f:?} vs {:?}",
+            [f1, f2]
+        );
     }
 }
 
@@ -125,7 +140,9 @@ fn momentum(sys: &dyn runtime::system::System, tree: &Tree, x: &[f64]) -> [f64; 
                 .sum();
         }
     }
-    let iw: Vec<f64> = (0..3).map(|a| (0..3).map(|b| i_g[a][b] * w[b]).sum()).collect();
+    let iw: Vec<f64> = (0..3)
+        .map(|a| (0..3).map(|b| i_g[a][b] * w[b]).sum())
+        .collect();
     let l = [
         iw[0] + m * (com[1] * v[2] - com[2] * v[1]),
         iw[1] + m * (com[2] * v[0] - com[0] * v[2]),
@@ -141,7 +158,9 @@ fn free_body_momentum_is_conserved_without_gravity() {
     assert_eq!(tree.gravity, [0.0; 3]);
     let n = sys.n_q();
     // Spin mostly about the intermediate axis with a small perturbation: it tumbles.
-    let mut x = vec![0.1, 0.2, -0.1, 0.3, -0.2, 0.4, 0.5, -0.3, 0.2, 0.05, 0.02, 3.0];
+    let mut x = vec![
+        0.1, 0.2, -0.1, 0.3, -0.2, 0.4, 0.5, -0.3, 0.2, 0.05, 0.02, 3.0,
+    ];
     assert_eq!(x.len(), 2 * n);
     let p0 = momentum(sys, &tree, &x);
     let mut data = Data::new(sys);

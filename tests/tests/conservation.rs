@@ -44,11 +44,17 @@ fn chain_energy_is_conserved_over_10_s() {
 #[test]
 fn skeleton_energy_is_conserved_over_10_s() {
     let drift = energy_drift("kudo_skeleton", 10.0, 12);
-    assert!(drift <= 1e-6, "kudo_skeleton: relative energy drift {drift:e}");
+    assert!(
+        drift <= 1e-6,
+        "kudo_skeleton: relative energy drift {drift:e}"
+    );
 }
 
 #[test]
 fn double_pendulum_energy_is_conserved_over_10_s() {
     let drift = energy_drift("double_pendulum", 10.0, 13);
-    assert!(drift <= 1e-6, "double_pendulum: relative energy drift {drift:e}");
+    assert!(
+        drift <= 1e-6,
+        "double_pendulum: relative energy drift {drift:e}"
+    );
 }

@@ -44,7 +44,11 @@ fn mass_matrix_and_forcing_equal_the_recursive_algorithm_at_100_random_states() 
             assert!(de <= 1e-10, "{}: energy differs by {de:e}", sys.name());
             let com = sys.center_of_mass(&q);
             let com_ref = rbd::center_of_mass(&tree, &mut ws, &q);
-            assert!(relative_difference(&com, &com_ref) <= 1e-12, "{}: com", sys.name());
+            assert!(
+                relative_difference(&com, &com_ref) <= 1e-12,
+                "{}: com",
+                sys.name()
+            );
         }
         eprintln!("{:<16} worst relative difference {worst:e}", sys.name());
     }
@@ -99,9 +103,26 @@ fn body_poses_match_the_recursive_forward_kinematics() {
             rbd::forward_kinematics(&tree, &mut ws, &q);
             for (b, body) in tree.bodies.iter().enumerate() {
                 let reference = ws.link_pose(body.link);
-                let a: Vec<f64> = poses[b].rotation.iter().flatten().chain(&poses[b].origin).copied().collect();
-                let r: Vec<f64> = reference.rotation.iter().flatten().chain(&reference.origin).copied().collect();
-                assert!(relative_difference(&a, &r) <= 1e-12, "{}: pose of {}", sys.name(), body.name);
+                let a: Vec<f64> = poses[b]
+                    .rotation
+                    .iter()
+                    .flatten()
+                    .chain(&poses[b].origin)
+                    .copied()
+                    .collect();
+                let r: Vec<f64> = reference
+                    .rotation
+                    .iter()
+                    .flatten()
+                    .chain(&reference.origin)
+                    .copied()
+                    .collect();
+                assert!(
+                    relative_difference(&a, &r) <= 1e-12,
+                    "{}: pose of {}",
+                    sys.name(),
+                    body.name
+                );
             }
         }
     }

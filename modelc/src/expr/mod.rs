@@ -15,7 +15,7 @@ mod diff;
 mod eval;
 mod vector;
 
-pub use vector::{Mat3, Vec3};
+pub use vector::{transpose, Mat3, Vec3};
 
 use std::collections::HashMap;
 
@@ -27,6 +27,11 @@ impl Id {
     /// Position in the arena.
     pub fn index(self) -> usize {
         self.0 as usize
+    }
+
+    /// The id at position `index` of the arena.
+    pub fn from_index(index: usize) -> Self {
+        Id(index as u32)
     }
 }
 

@@ -21,6 +21,10 @@ pub struct LinkKinematics {
     pub accel_rem: Vec3,
     /// Gravitational acceleration, link frame.
     pub gravity: Vec3,
+    /// Rotation from this link's frame to its parent's frame.
+    pub rotation_from_parent: Mat3,
+    /// Origin in the parent's frame.
+    pub position_in_parent: Vec3,
 }
 
 /// Kinematics of every link of `tree`, parents first.
@@ -34,6 +38,8 @@ pub fn links(g: &mut Graph, tree: &Tree, inputs: &Inputs) -> Vec<LinkKinematics>
         alpha_rem: [zero; 3],
         accel_rem: [zero; 3],
         gravity: g.vec3_const(tree.gravity),
+        rotation_from_parent: g.mat3_const(runtime::tree::IDENTITY),
+        position_in_parent: [zero; 3],
     };
     let mut out: Vec<LinkKinematics> = Vec::with_capacity(tree.links.len());
     for link in &tree.links {
@@ -110,6 +116,8 @@ pub fn links(g: &mut Graph, tree: &Tree, inputs: &Inputs) -> Vec<LinkKinematics>
             alpha_rem,
             accel_rem,
             gravity,
+            rotation_from_parent: rotation,
+            position_in_parent: r,
         });
     }
     out
