@@ -213,57 +213,72 @@ fn trunk_pattern(config: &SynthConfig, t: f64, lag: f64) -> [f64; 3] {
     ]
 }
 
-/// Foot marker positions of one side at time `t`. `offset` is the side's first heel strike.
+/// Foot marker positions (heel, midfoot, toe) of one side at time `t`. `offset` is the
+/// side's first heel strike.
+///
+/// The foot is a rigid triangle in its own sagittal frame (heel at the origin, midfoot
+/// 9 cm forward and 4 cm up, toe 20 cm forward and 1 cm down). Stance: the heel lands toes-up
+/// (15°) and the foot rotates flat about the heel over the first 10 % of the stride, stays
+/// flat, then rotates about the toe (heel rise, up to 34°) over the last 20 % of stance.
+/// Swing: the heel travels one stride length; it rises and falls back over the first 55 % of
+/// swing (peak clearance early, as in real walking) while the foot pitches from toes-down to
+/// toes-up, so the midfoot's fastest drop is the foot slap just after heel strike.
 fn foot_markers(config: &SynthConfig, t: f64, offset: f64, z: f64) -> [Vector3<f64>; 3] {
     let period = config.stride_period;
-    let stride_length = config.speed * period;
     let k = ((t - offset) / period).floor();
     let s = (t - offset) / period - k; // 0 at heel strike
     let stance = config.stance_fraction;
     let heel_strike_x = |k: f64| config.speed * (offset + k * period) + 0.25;
-    // The heel lands at `heel_strike_x(k)`, the foot rolls over the first 10 % of stance
-    // (pitch from 15° toes-up to flat) and lifts the heel over the last 20 %.
-    let (heel_x, lift, pitch) = if s < stance {
-        let pitch = if s < 0.1 {
-            0.26 * (1.0 - s / 0.1).powi(2)
+    let points = [(0.0, 0.0), (0.09, 0.04), (0.2, -0.01)];
+    let toe_local = points[2];
+    let rotate = |p: f64, dx: f64, dy: f64| {
+        let (sp, cp) = p.sin_cos();
+        (dx * cp - dy * sp, dx * sp + dy * cp)
+    };
+    let ground = 0.03;
+    let max_heel_rise = -0.6;
+    // Heel position at toe-off (foot pitched about the toe) for the stance at `x`.
+    let heel_at_toe_off = |x: f64| {
+        let toe = (x + toe_local.0, ground + toe_local.1);
+        let (dx, dy) = rotate(max_heel_rise, -toe_local.0, -toe_local.1);
+        (toe.0 + dx, toe.1 + dy)
+    };
+    let place = |heel: (f64, f64), pitch: f64| -> [Vector3<f64>; 3] {
+        points.map(|(dx, dy)| {
+            let (rx, ry) = rotate(pitch, dx, dy);
+            Vector3::new(heel.0 + rx, heel.1 + ry, z)
+        })
+    };
+    if s < stance {
+        let x = heel_strike_x(k);
+        if s < 0.1 {
+            place((x, ground), 0.26 * (1.0 - s / 0.1).powi(2))
         } else if s > stance - 0.2 {
-            -0.6 * ((s - (stance - 0.2)) / 0.2).powi(2)
+            let pitch = max_heel_rise * ((s - (stance - 0.2)) / 0.2).powi(2);
+            let toe = (x + toe_local.0, ground + toe_local.1);
+            points.map(|(dx, dy)| {
+                let (rx, ry) = rotate(pitch, dx - toe_local.0, dy - toe_local.1);
+                Vector3::new(toe.0 + rx, toe.1 + ry, z)
+            })
+        } else {
+            place((x, ground), 0.0)
+        }
+    } else {
+        let u = (s - stance) / (1.0 - stance);
+        let start = heel_at_toe_off(heel_strike_x(k));
+        let end = (heel_strike_x(k + 1.0), ground);
+        let w = 0.5 - 0.5 * (PI * u).cos();
+        let bump = if u < 0.55 {
+            0.08 * (PI * u / 0.55).sin().powi(2)
         } else {
             0.0
         };
-        (heel_strike_x(k), 0.0, pitch)
-    } else {
-        // Swing: the heel travels one stride length; its height is a smooth bump, and the
-        // foot pitches from toes-down to toes-up.
-        let u = (s - stance) / (1.0 - stance);
-        let x = heel_strike_x(k) + stride_length * (0.5 - 0.5 * (PI * u).cos());
-        let height = 0.12 * (PI * u).sin().powi(2) * (1.0 - 0.3 * u);
-        let pitch = -0.6 + 0.86 * u;
-        (x, height, pitch)
-    };
-    // Rotation about the heel (pitch > 0: toes up), in the sagittal plane.
-    let (sp, cp) = pitch.sin_cos();
-    let place = |dx: f64, dy: f64| {
-        Vector3::new(
-            heel_x + dx * cp - dy * sp,
-            0.03 + lift + dx * sp + dy * cp,
-            z,
-        )
-    };
-    if pitch < 0.0 {
-        // Heel rise: rotate about the toe instead, so the forefoot stays down.
-        let toe = Vector3::new(heel_x + 0.2, 0.02 + lift, z);
-        let about_toe = |dx: f64, dy: f64| {
-            let (sp, cp) = (-pitch).sin_cos();
-            Vector3::new(toe.x + dx * cp - dy * sp, toe.y - dx * sp + dy * cp, z)
-        };
-        return [
-            about_toe(-0.2, 0.01),
-            about_toe(-0.11, 0.05),
-            about_toe(0.0, 0.0),
-        ];
+        let heel = (
+            start.0 + (end.0 - start.0) * w,
+            start.1 + (end.1 - start.1) * w + bump,
+        );
+        place(heel, max_heel_rise + (0.26 - max_heel_rise) * u)
     }
-    [place(0.0, 0.0), place(0.09, 0.04), place(0.2, -0.01)]
 }
 
 /// Generates a synthetic trial.

@@ -40,8 +40,9 @@ pub fn parse_trc(text: &str, source: &str) -> Result<MarkerData, MarkerError> {
             "expected the first line to start with `PathFileType`".into(),
         ));
     }
-    let keys: Vec<&str> = lines[1].split('\t').map(str::trim).collect();
-    let values: Vec<&str> = lines[2].split('\t').map(str::trim).collect();
+    // Header keys and values contain no spaces; some writers pad with extra tabs or spaces.
+    let keys: Vec<&str> = lines[1].split_whitespace().collect();
+    let values: Vec<&str> = lines[2].split_whitespace().collect();
     let value_of = |key: &str| -> Result<&str, MarkerError> {
         let i = keys
             .iter()
