@@ -113,8 +113,9 @@ impl System for Spring {
     fn total_mass(&self) -> f64 {
         1.0
     }
-    fn mass_matrix(&self, _q: &[f64], m: &mut [f64]) {
-        m[0] = 1.0;
+    fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
+        // Reads q, as real models do, so a non-finite state makes the factorisation fail.
+        m[0] = 1.0 + 0.0 * q[0];
     }
     fn forcing(&self, q: &[f64], _u: &[f64], tau: &[f64], _pf: &[Vec3], f: &mut [f64]) {
         f[0] = -self.stiffness * q[0] + tau[0];

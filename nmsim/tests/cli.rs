@@ -452,3 +452,55 @@ fn simulate_refuses_bad_settings() {
     ]));
     assert!(message.contains("--duration must be positive"), "{message}");
 }
+
+#[test]
+fn a_diverging_simulation_names_the_variables_and_keeps_the_rows_computed() {
+    if !generated("chain") {
+        return;
+    }
+    // RK4 with a half-second step on a spinning chain of 0.3 m links blows up within seconds.
+    let dir = scratch("diverge");
+    let n = generated::find("chain").unwrap().n_q();
+    let state = dir.join("s.json");
+    let spin = serde_json::json!({"q": vec![0.0; n], "u": vec![1.0; n]});
+    std::fs::write(&state, spin.to_string()).unwrap();
+    let out = dir.join("c.sto");
+    let output = nmsim(&[
+        "simulate",
+        "--model",
+        "chain",
+        "--duration",
+        "1000",
+        "--integrator",
+        "rk4",
+        "--step",
+        "0.5",
+        "--state",
+        state.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!output.status.success());
+    let message = stderr(&output);
+    assert!(
+        message.starts_with("error: simulation of `chain` diverged after t = "),
+        "{message}"
+    );
+    assert!(message.contains("_u"), "{message}");
+    assert!(
+        message.contains("rows computed before that are in"),
+        "{message}"
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let (header, body) = text.split_once("endheader\n").unwrap();
+    let n_rows: usize = header.lines().nth(2).unwrap()[6..].parse().unwrap();
+    let rows: Vec<&str> = body.lines().skip(1).collect();
+    assert!(n_rows >= 1);
+    assert_eq!(n_rows, rows.len());
+    let last: Vec<f64> = rows[n_rows - 1]
+        .split('\t')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last.len(), 1 + 2 * n);
+    assert!(last.iter().all(|v| v.is_finite()));
+}

@@ -3,7 +3,7 @@
 use crate::state::{self, Need, States};
 use crate::sto::StoWriter;
 use runtime::dynamics::{Data, PassiveOde};
-use runtime::integrate::{DormandPrince, IntegrateError, Rk4};
+use runtime::integrate::{DormandPrince, IntegrateError, Ode, OdeError, Rk4};
 use runtime::system::System;
 use std::io::Write;
 use std::ops::ControlFlow;
@@ -105,6 +105,27 @@ pub enum SimulateError {
     Io(std::io::Error),
 }
 
+/// An ODE that answers a non-finite state with a non-finite derivative instead of asking the
+/// model (whose mass matrix factorisation would fail on NaN and abort the integration as a
+/// model error): the integrators then see the blow-up as what it is, and Dormand-Prince
+/// retries with a smaller step before reporting the non-finite components.
+struct FiniteGuard<O>(O);
+
+impl<O: Ode> Ode for FiniteGuard<O> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+
+    fn derivative(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), OdeError> {
+        if x.iter().all(|v| v.is_finite()) {
+            self.0.derivative(t, x, dxdt)
+        } else {
+            dxdt.fill(f64::NAN);
+            Ok(())
+        }
+    }
+}
+
 /// Names of the state variables `[q, u]`: the coordinates, then `<coordinate>_u`.
 pub fn state_names(sys: &dyn System) -> Vec<String> {
     let q = sys.coordinate_names().iter().map(|s| s.to_string());
@@ -191,7 +212,7 @@ pub fn simulate(
     let names = state_names(sys);
     let model = sys.name().to_string();
     let mut data = Data::new(sys);
-    let mut ode = PassiveOde::new(sys, &mut data);
+    let mut ode = FiniteGuard(PassiveOde::new(sys, &mut data));
     let (steps, rejected, evaluations, t_end) = match config.integrator {
         Integrator::Dopri5 => {
             let mut dp = DormandPrince::new(2 * n);
