@@ -94,6 +94,15 @@ pub fn tree(model: &str, dir: &Path) -> anyhow::Result<runtime::tree::Tree> {
     Ok(model.tree())
 }
 
+/// Create the directory an output file goes into, if it is missing.
+pub fn create_parent_dir(path: &Path) -> anyhow::Result<()> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => std::fs::create_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("cannot create the directory `{}`: {e}", dir.display())),
+        _ => Ok(()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

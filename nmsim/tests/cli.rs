@@ -377,7 +377,8 @@ fn simulate_writes_a_sto_file_and_a_small_swing_returns_after_one_period() {
     std::fs::write(&state, format!(r#"{{"q": [{theta0}], "u": [0]}}"#)).unwrap();
     let (i_pivot, m, d, g) = pendulum_parameters();
     let period = 2.0 * std::f64::consts::PI * (i_pivot / (m * g * d)).sqrt();
-    let out = dir.join("p.sto");
+    // The output directory does not exist yet: simulate creates it.
+    let out = dir.join("new").join("p.sto");
     let output = nmsim(&[
         "simulate",
         "--model",

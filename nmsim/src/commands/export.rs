@@ -41,8 +41,11 @@ pub fn run(args: &ExportArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     };
     let text = export(&tree, format)?;
     match &args.out {
-        Some(path) => std::fs::write(path, text)
-            .map_err(|e| anyhow::anyhow!("cannot write `{}`: {e}", path.display()))?,
+        Some(path) => {
+            crate::models::create_parent_dir(path)?;
+            std::fs::write(path, text)
+                .map_err(|e| anyhow::anyhow!("cannot write `{}`: {e}", path.display()))?
+        }
         None => out.write_all(text.as_bytes())?,
     }
     Ok(())

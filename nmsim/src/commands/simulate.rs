@@ -352,6 +352,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("{}.sto", sys.name())));
+    crate::models::create_parent_dir(&path)?;
     let mut writer = StoWriter::create(&path, sys.name(), &state_names(sys))
         .map_err(|e| anyhow::anyhow!("cannot create `{}`: {e}", path.display()))?;
     let result = simulate(sys, &mut x, &config, &mut |t, x| writer.row(t, x));
