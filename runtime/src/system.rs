@@ -1,13 +1,15 @@
 //! The interface every generated model implements, and the mutable data that goes with it.
 //!
 //! As in MuJoCo's split of `mjModel` from `mjData`: a [`System`] is immutable (its constants
-//! are baked into the generated code), while [`Data`] holds the state, the inputs, the outputs
-//! of each stage and the scratch, all allocated once by [`Data::new`].
+//! are baked into the generated code), while [`crate::dynamics::Data`] holds the state, the inputs, the outputs
+//! of each stage and the scratch, all allocated once by [`crate::dynamics::Data::new`].
 //!
 //! Slice arguments must have the lengths the method documents (`n_q`, `n_q * n_q`,
 //! `n_points`, ...). The lengths are a programming contract, checked once at the top of each
 //! generated method; user input is checked before it gets here.
 
+use crate::muscle::MuscleParams;
+use crate::passive::PassiveMoment;
 use crate::tree::{Mat3, Vec3};
 
 /// Pose of a body frame in the ground frame.
@@ -79,6 +81,59 @@ pub trait System: Sync {
     fn energy(&self, q: &[f64], u: &[f64]) -> Energy;
     /// Whole-body centre of mass in the ground frame.
     fn center_of_mass(&self, q: &[f64]) -> Vec3;
+
+    // Force elements. Models without muscles, contacts or passive moments keep the defaults.
+
+    /// Muscle names, in model order.
+    fn muscle_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// Muscle parameters, in model order.
+    fn muscle_params(&self) -> &'static [MuscleParams] {
+        &[]
+    }
+    /// Musculotendon length (m) and lengthening speed (m/s) of every muscle.
+    fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
+        let _ = (q, u, length, speed);
+    }
+    /// Moment arms `−∂L/∂q` (m or dimensionless for prismatic coordinates), row-major
+    /// `n_muscles × n_q`: the generalised force of a unit tension.
+    fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
+        let _ = (q, arms);
+    }
+    /// [`System::forcing`] plus the generalised forces of the muscle tensions (N, one per
+    /// muscle) along their paths.
+    fn forcing_with_tensions(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[Vec3],
+        tensions: &[f64],
+        f: &mut [f64],
+    ) {
+        let _ = tensions;
+        self.forcing(q, u, tau, point_forces, f);
+    }
+    /// Ground-contact points: indices into [`System::force_points`] (so into the
+    /// `point_forces` argument), in model order.
+    fn contact_points(&self) -> &'static [usize] {
+        &[]
+    }
+    /// Ground-frame position and velocity of every contact point.
+    fn contact_kinematics(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        positions: &mut [Vec3],
+        velocities: &mut [Vec3],
+    ) {
+        let _ = (q, u, positions, velocities);
+    }
+    /// Passive joint moments: (coordinate index, moment law).
+    fn passive_moments(&self) -> &'static [(usize, PassiveMoment)] {
+        &[]
+    }
 }
 
 /// Reinterpret a slice as a fixed-size array reference, checking the length once.

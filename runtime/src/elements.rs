@@ -1,0 +1,72 @@
+//! Force elements of a musculoskeletal model as plain numbers: muscle paths, ground-contact
+//! points and passive joint moments. The companion of [`crate::tree::Tree`]: `modelc` lowers a
+//! model's `[[muscles]]`, `[[contacts]]` and `[[passive_moments]]` tables to this, generates
+//! the path kinematics from it, and tests and exporters read it without the symbolic path.
+
+use crate::muscle::MuscleParams;
+use crate::tree::Vec3;
+
+/// While a conditional via point is part of its path: `min ≤ q[coordinate] ≤ max` (rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActiveRange {
+    pub coordinate: usize,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl ActiveRange {
+    /// Whether the point is active at coordinates `q`.
+    pub fn contains(&self, q: &[f64]) -> bool {
+        let x = q[self.coordinate];
+        self.min <= x && x <= self.max
+    }
+}
+
+/// One point of a muscle path, fixed in a link of the tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathPoint {
+    /// Link (of the [`crate::tree::Tree`]) the point is fixed in.
+    pub link: usize,
+    /// Position in the link frame (m).
+    pub position: Vec3,
+    /// For a conditional via point, when it is part of the path.
+    pub active_when: Option<ActiveRange>,
+}
+
+/// A musculotendon unit along a path of points, origin first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MusclePath {
+    pub name: String,
+    pub params: MuscleParams,
+    pub points: Vec<PathPoint>,
+}
+
+impl MusclePath {
+    /// Indices of the points active at coordinates `q`, in path order.
+    pub fn active_points(&self, q: &[f64]) -> impl Iterator<Item = usize> + '_ {
+        let q = q.to_vec();
+        (0..self.points.len()).filter(move |&i| {
+            self.points[i]
+                .active_when
+                .is_none_or(|range| range.contains(&q))
+        })
+    }
+}
+
+/// A passive joint moment on one coordinate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PassiveElement {
+    pub coordinate: usize,
+    /// `M = k0 + k1 exp(k2 (q − θ)) + k3 exp(k4 (q − φ)) − c q̇`; `joint` and `motion` hold the
+    /// coordinate name and an empty string for model-file elements.
+    pub moment: crate::passive::PassiveMoment,
+}
+
+/// All force elements of a model.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ForceElements {
+    pub muscles: Vec<MusclePath>,
+    /// Contact points: indices into the tree's points (each has `accepts_force`).
+    pub contacts: Vec<usize>,
+    pub passive: Vec<PassiveElement>,
+}
