@@ -7,7 +7,7 @@
 //! * Back grid for the deformation measures (chapter 2): any rectangular block of `B.R{r}C{c}`
 //!   names, rows and columns numbered from 1 without gaps (the thesis used 8 × 5).
 //! * Pelvis: `R.ASIS`, `L.ASIS`, and either `R.PSIS` + `L.PSIS` or `V.Sacral` (OpenSim's
-//!   Gait2392 name for the sacral marker).
+//!   Gait2392 name for the sacral marker); or the Plug-in-Gait `RASI`, `LASI`, `RPSI`, `LPSI`.
 //! * Feet, for gait events: `R.Heel`, `R.Midfoot.Sup`, `R.Toe.Tip` and the `L.` equivalents
 //!   (the Gait2392 names). Heel strike uses the midfoot marker alone.
 
@@ -66,6 +66,8 @@ pub fn grid_index(side: Side, row: usize, col: usize) -> usize {
 pub const PELVIS_PSIS: [&str; 4] = ["R.ASIS", "L.ASIS", "R.PSIS", "L.PSIS"];
 /// Pelvis marker names with a single sacral marker in place of the PSIS pair.
 pub const PELVIS_SACRAL: [&str; 3] = ["R.ASIS", "L.ASIS", "V.Sacral"];
+/// Plug-in-Gait pelvis names (C3D files), accepted in place of [`PELVIS_PSIS`].
+pub const PELVIS_PLUG_IN_GAIT: [&str; 4] = ["RASI", "LASI", "RPSI", "LPSI"];
 
 /// Midfoot marker used for heel strike, per side.
 pub const MIDFOOT: [&str; 2] = ["R.Midfoot.Sup", "L.Midfoot.Sup"];
@@ -75,6 +77,10 @@ pub const MIDFOOT: [&str; 2] = ["R.Midfoot.Sup", "L.Midfoot.Sup"];
 pub fn pelvis_indices(data: &MarkerData) -> Result<(usize, usize, Vec<usize>), MarkerError> {
     let psis: Vec<String> = PELVIS_PSIS.iter().map(|s| s.to_string()).collect();
     if let Ok(ix) = data.require(&psis) {
+        return Ok((ix[0], ix[1], vec![ix[2], ix[3]]));
+    }
+    let pig: Vec<String> = PELVIS_PLUG_IN_GAIT.iter().map(|s| s.to_string()).collect();
+    if let Ok(ix) = data.require(&pig) {
         return Ok((ix[0], ix[1], vec![ix[2], ix[3]]));
     }
     let sacral: Vec<String> = PELVIS_SACRAL.iter().map(|s| s.to_string()).collect();
@@ -88,7 +94,9 @@ pub fn pelvis_indices(data: &MarkerData) -> Result<(usize, usize, Vec<usize>), M
                 .cloned()
                 .collect();
             if data.index_of("V.Sacral").is_none() {
-                missing.push("(or V.Sacral in place of the PSIS pair)".into());
+                missing.push(
+                    "(or V.Sacral in place of the PSIS pair, or RASI, LASI, RPSI, LPSI)".into(),
+                );
             }
             Err(MarkerError::MissingMarkers {
                 path: data.source.clone(),

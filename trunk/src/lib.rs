@@ -15,6 +15,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod aicc;
+pub mod deformation;
 pub mod gait_events;
 pub mod layout;
 pub mod lrb;
