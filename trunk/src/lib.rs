@@ -20,4 +20,5 @@ pub mod gait_events;
 pub mod layout;
 pub mod lrb;
 pub mod markers;
+pub mod stats;
 pub mod synth;
