@@ -2,7 +2,9 @@
 //!
 //! * `codegen [--check]`: compile every `models/*.toml` into `generated/src/`.
 //! * `crosscheck`: compare every generated model with Pinocchio and MuJoCo (see `crosscheck.rs`).
+//! * `bench`: benchmarks of modelc, the generated code and its peers into `BENCHMARKS.md` (see `bench.rs`).
 
+mod bench;
 mod codegen;
 mod crosscheck;
 
@@ -25,6 +27,18 @@ enum Cmd {
     },
     /// Compare the generated models' mass matrix and inverse dynamics with Pinocchio and MuJoCo.
     Crosscheck(crosscheck::CrosscheckArgs),
+    /// Benchmark modelc, the generated forward dynamics, Pinocchio and MuJoCo; rewrite BENCHMARKS.md.
+    Bench {
+        /// Skip the Pinocchio and MuJoCo peers.
+        #[arg(long)]
+        no_peers: bool,
+        /// Skip the build-time measurement of `generated/`.
+        #[arg(long)]
+        no_build_time: bool,
+        /// Print the report instead of writing BENCHMARKS.md.
+        #[arg(long)]
+        dry_run: bool,
+    },
 }
 
 fn main() -> ExitCode {
@@ -39,6 +53,15 @@ fn main() -> ExitCode {
             }
         }),
         Cmd::Crosscheck(args) => crosscheck::run(&args),
+        Cmd::Bench {
+            no_peers,
+            no_build_time,
+            dry_run,
+        } => bench::run(&bench::Options {
+            peers: !no_peers,
+            build_time: !no_build_time,
+            write: !dry_run,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

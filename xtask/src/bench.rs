@@ -1,0 +1,976 @@
+//! `cargo xtask bench`: benchmarks of the compiler, the generated code and its peers, written
+//! into `BENCHMARKS.md`.
+//!
+//! One run measures, in this order:
+//! 1. modelc per model file: `modelc::compile` wall time (best of a few runs) and its stages
+//!    (parse + validate + lower, Kane derivation, emission, rustfmt), the generated line count
+//!    and operation count;
+//! 2. criterion benchmarks of the `nmsim-benches` crate (`benches/benches/dynamics.rs`): mass
+//!    matrix, forcing, sparse solve and forward dynamics of every generated model;
+//! 3. right after, the peers on the same models exported by `nmsim export`: Pinocchio's ABA,
+//!    CRBA and RNEA (C++ against the `pin` wheel's headers and libraries) and MuJoCo's
+//!    `mj_forward` (C against the `mujoco` wheel's library), each first checked against our
+//!    forward dynamics at our benchmark state;
+//! 4. the clean build time of the `generated` crate alone (release and dev profiles), in its
+//!    own target directory.
+//!
+//! The peers' wheels go into a virtual environment `<target>/bench-venv`; everything else the
+//! run writes goes under `<target>/bench/`. `BENCHMARKS.md` keeps its prose; the part between
+//! the `bench:begin` and `bench:end` markers is replaced.
+
+use crate::codegen::{model_files, workspace_root};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+/// What `cargo xtask bench` runs and where the report goes.
+pub struct Options {
+    /// Run the Pinocchio and MuJoCo peers.
+    pub peers: bool,
+    /// Measure the build time of `generated/`.
+    pub build_time: bool,
+    /// Write the report into `BENCHMARKS.md` (otherwise print it).
+    pub write: bool,
+}
+
+/// The model the issue's targets are about, and the stand-in when it is not generated yet.
+const TARGET_MODEL: &str = "kudo_skeleton";
+const FALLBACK_MODEL: &str = "chain";
+
+/// The criterion benchmarks of each model, in report order.
+const STAGES: [&str; 5] = [
+    "mass_matrix",
+    "forcing",
+    "solve",
+    "forward_dynamics",
+    "direct_forward_dynamics",
+];
+
+const BEGIN: &str = "<!-- bench:begin (written by `cargo xtask bench`; edits inside are lost) -->";
+const END: &str = "<!-- bench:end -->";
+
+/// modelc's timing of one model file.
+struct ModelcTiming {
+    name: String,
+    source_file: String,
+    n_q: usize,
+    gravity: [f64; 3],
+    runs: usize,
+    compile_s: f64,
+    parse_s: f64,
+    derive_s: f64,
+    emit_s: f64,
+    rustfmt_s: f64,
+    lines: usize,
+    bytes: usize,
+    operations: usize,
+}
+
+/// Pinocchio's times (ns per call) and its check against our forward dynamics.
+struct PinTimes {
+    aba: f64,
+    crba: f64,
+    rnea: f64,
+    check: Check,
+}
+
+/// MuJoCo's `mj_forward` time (ns per call) and its check.
+struct MjTimes {
+    forward: f64,
+    check: Check,
+}
+
+/// A peer's accelerations at our benchmark state against ours.
+struct Check {
+    max_abs_diff: f64,
+    max_abs_udot: f64,
+}
+
+impl Check {
+    fn agrees(&self) -> bool {
+        self.max_abs_diff <= 1e-8 * self.max_abs_udot.max(1.0)
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{} (max abs diff {:.1e} of max abs u' {:.1e})",
+            if self.agrees() { "agrees" } else { "DISAGREES" },
+            self.max_abs_diff,
+            self.max_abs_udot
+        )
+    }
+}
+
+/// The peers' results on one model (`Err`: why there are none).
+#[derive(Default)]
+struct Peers {
+    pinocchio: Option<Result<PinTimes, String>>,
+    mujoco: Option<Result<MjTimes, String>>,
+}
+
+/// Clean build times of `generated/` (s).
+struct BuildTime {
+    release_s: f64,
+    dev_s: f64,
+}
+
+/// Everything one run measured.
+struct Report {
+    machine: Vec<(String, String)>,
+    stale: Option<String>,
+    modelc: Vec<ModelcTiming>,
+    ours: BTreeMap<(String, String), f64>,
+    generated_models: Vec<String>,
+    peers: BTreeMap<String, Peers>,
+    peer_setup: Option<Result<PeerSetup, String>>,
+    build: Option<Result<BuildTime, String>>,
+    load_after: String,
+}
+
+/// Runs the benchmarks and writes (or prints) the report.
+pub fn run(options: &Options) -> Result<(), String> {
+    let root = workspace_root();
+    let target = target_dir(&root);
+    let bench_dir = target.join("bench");
+    std::fs::create_dir_all(&bench_dir)
+        .map_err(|e| format!("cannot create {}: {e}", bench_dir.display()))?;
+
+    let machine = machine_info();
+    let stale = crate::codegen::run(true).err();
+    if let Some(s) = &stale {
+        eprintln!("warning: {s}\n(benchmarking the generated code as it is)");
+    }
+
+    eprintln!("== modelc");
+    let mut modelc = Vec::new();
+    for path in model_files(&root)? {
+        let t = time_modelc(&root, &path)?;
+        eprintln!(
+            "{:<20} compile {:>8.3} s (parse {:.3}, derive {:.3}, emit {:.3}, rustfmt {:.3}), {} lines",
+            t.name, t.compile_s, t.parse_s, t.derive_s, t.emit_s, t.rustfmt_s, t.lines
+        );
+        modelc.push(t);
+    }
+
+    eprintln!("== building the benchmarks, the probe and nmsim");
+    cargo(&root)
+        .args([
+            "build",
+            "--release",
+            "-p",
+            "nmsim-benches",
+            "-p",
+            "nmsim",
+            "--bins",
+        ])
+        .status_ok("cargo build of nmsim-benches and nmsim")?;
+    let probe = target.join("release").join("nmsim-bench-probe");
+    let generated_models: Vec<String> = output_of(Command::new(&probe).arg("--list"), "probe")?
+        .lines()
+        .map(str::to_string)
+        .collect();
+
+    eprintln!("== criterion (ours)");
+    let criterion_home = bench_dir.join("criterion");
+    if criterion_home.exists() {
+        std::fs::remove_dir_all(&criterion_home)
+            .map_err(|e| format!("cannot remove {}: {e}", criterion_home.display()))?;
+    }
+    cargo(&root)
+        .args(["bench", "-p", "nmsim-benches", "--bench", "dynamics"])
+        .env("CRITERION_HOME", &criterion_home)
+        .status_ok("cargo bench")?;
+    let mut ours = BTreeMap::new();
+    for model in &generated_models {
+        for stage in STAGES {
+            let file = criterion_home
+                .join(model)
+                .join(stage)
+                .join("new/estimates.json");
+            ours.insert((model.clone(), stage.to_string()), median_ns(&file)?);
+        }
+    }
+
+    let mut peers = BTreeMap::new();
+    let mut peer_setup = None;
+    if options.peers {
+        eprintln!("== peers");
+        let setup = setup_peers(&root, &target, &bench_dir);
+        if let Ok(setup) = &setup {
+            let nmsim = target.join("release").join("nmsim");
+            for model in &generated_models {
+                let Some(timing) = modelc.iter().find(|t| &t.name == model) else {
+                    continue;
+                };
+                let result = run_peers(&root, &bench_dir, &nmsim, &probe, setup, timing);
+                peers.insert(model.clone(), result);
+            }
+        } else if let Err(e) = &setup {
+            eprintln!("peers unavailable: {e}");
+        }
+        peer_setup = Some(setup);
+    }
+
+    let build = options.build_time.then(|| {
+        eprintln!("== build time of generated/");
+        build_time(&root, &bench_dir)
+    });
+
+    let report = Report {
+        machine,
+        stale,
+        modelc,
+        ours,
+        generated_models,
+        peers,
+        peer_setup,
+        build,
+        load_after: load_average(),
+    };
+    let section = render(&report);
+    if options.write {
+        let path = root.join("BENCHMARKS.md");
+        let old = std::fs::read_to_string(&path).ok();
+        let text = splice(old.as_deref(), &section);
+        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    } else {
+        println!("{section}");
+    }
+    Ok(())
+}
+
+/// Cargo's target directory as cargo will use it for the child builds.
+fn target_dir(root: &Path) -> PathBuf {
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(d) if Path::new(&d).is_absolute() => PathBuf::from(d),
+        Some(d) => root.join(d),
+        None => root.join("target"),
+    }
+}
+
+/// `cargo` (the one running us, when known) in the workspace root.
+fn cargo(root: &Path) -> Command {
+    let mut c = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    c.current_dir(root);
+    c
+}
+
+/// Running a command and reporting failures with what it was for.
+trait RunExt {
+    fn status_ok(&mut self, what: &str) -> Result<(), String>;
+}
+
+impl RunExt for Command {
+    fn status_ok(&mut self, what: &str) -> Result<(), String> {
+        let status = self
+            .stdout(Stdio::inherit())
+            .stderr(Stdio::inherit())
+            .status()
+            .map_err(|e| format!("{what}: cannot start: {e}"))?;
+        if status.success() {
+            Ok(())
+        } else {
+            Err(format!("{what} failed ({status})"))
+        }
+    }
+}
+
+/// Standard output of a command that must succeed; its standard error is in the error.
+fn output_of(cmd: &mut Command, what: &str) -> Result<String, String> {
+    let out = cmd
+        .output()
+        .map_err(|e| format!("{what}: cannot start {:?}: {e}", cmd.get_program()))?;
+    if !out.status.success() {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let tail: Vec<&str> = stderr.lines().rev().take(15).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        return Err(format!(
+            "{what} failed ({}):\n{}",
+            out.status,
+            tail.join("\n")
+        ));
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// Seconds of the fastest of `runs` calls of `f`, and its last result.
+fn best_of<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut last = None;
+    for _ in 0..runs.max(1) {
+        let start = Instant::now();
+        let value = f();
+        best = best.min(start.elapsed().as_secs_f64());
+        last = Some(value);
+    }
+    match last {
+        Some(v) => (best, v),
+        None => unreachable!("at least one run"),
+    }
+}
+
+/// modelc's times on one model file.
+fn time_modelc(root: &Path, path: &Path) -> Result<ModelcTiming, String> {
+    let rel = path
+        .strip_prefix(root)
+        .unwrap_or(path)
+        .to_string_lossy()
+        .replace('\\', "/");
+    let source = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    // A first run tells how many the budget allows (a few seconds per model).
+    let (first, compiled) = best_of(1, || modelc::compile(&source, &rel));
+    let compiled = compiled.map_err(|d| d.to_string())?;
+    let runs = if first > 1.0 { 2 } else { 5 };
+    let (again, _) = best_of(runs - 1, || modelc::compile(&source, &rel));
+    let compile_s = first.min(again);
+
+    let (parse_s, parsed) = best_of(runs, || {
+        modelc::model::parse(&source, &rel).map(|m| {
+            let tree = m.tree();
+            (m, tree)
+        })
+    });
+    let (model, tree) = parsed.map_err(|d| d.to_string())?;
+    let (derive_s, equations) = best_of(runs, || modelc::kane::derive(&tree));
+    let origin = modelc::emit::Origin {
+        name: model.name().to_string(),
+        source_file: rel.clone(),
+        description: model.description().map(str::to_string),
+    };
+    let (emit_s, (text, _)) = best_of(runs, || modelc::emit::emit(&tree, &equations, &origin));
+    let (rustfmt_s, _) = best_of(runs, || modelc::rustfmt(&text));
+    Ok(ModelcTiming {
+        name: compiled.name.clone(),
+        source_file: rel,
+        n_q: tree.n_q(),
+        gravity: tree.gravity,
+        runs,
+        compile_s,
+        parse_s,
+        derive_s,
+        emit_s,
+        rustfmt_s,
+        lines: compiled.source.lines().count(),
+        bytes: compiled.source.len(),
+        operations: compiled.stats.operations.iter().map(|(_, n)| n).sum(),
+    })
+}
+
+/// Median time (ns) of a criterion benchmark from its `estimates.json`.
+fn median_ns(file: &Path) -> Result<f64, String> {
+    let text = std::fs::read_to_string(file).map_err(|e| {
+        format!(
+            "cannot read {}: {e} (did the benchmark run?)",
+            file.display()
+        )
+    })?;
+    let json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", file.display()))?;
+    json["median"]["point_estimate"]
+        .as_f64()
+        .ok_or_else(|| format!("{}: no median.point_estimate", file.display()))
+}
+
+/// Where the peers' headers and libraries are, and the compiled peer programs.
+struct PeerSetup {
+    pinocchio_bench: PathBuf,
+    mujoco_bench: PathBuf,
+    versions: String,
+    pinocchio_flags: String,
+}
+
+/// Creates the virtual environment with the peers' wheels if needed and compiles the peer
+/// programs (again only when their source or flags changed).
+fn setup_peers(root: &Path, target: &Path, bench_dir: &Path) -> Result<PeerSetup, String> {
+    let venv = target.join("bench-venv");
+    let python = venv.join("bin").join("python");
+    if !python.exists() {
+        eprintln!("creating {}", venv.display());
+        Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status_ok("python3 -m venv")?;
+    }
+    let script = root.join("xtask/bench/peer_paths.py");
+    let paths = match output_of(Command::new(&python).arg(&script), "peer_paths.py") {
+        Ok(p) => p,
+        Err(_) => {
+            eprintln!("installing the peers' wheels into {}", venv.display());
+            Command::new(&python)
+                .args(["-m", "pip", "install", "--quiet"])
+                .args(["pin", "mujoco", "cmeel-eigen", "cmeel-urdfdom-headers"])
+                .status_ok("pip install pin mujoco cmeel-eigen cmeel-urdfdom-headers")?;
+            output_of(Command::new(&python).arg(&script), "peer_paths.py")?
+        }
+    };
+    let paths: serde_json::Value =
+        serde_json::from_str(&paths).map_err(|e| format!("peer_paths.py output: {e}"))?;
+    let field = |key: &str| -> Result<String, String> {
+        paths[key]
+            .as_str()
+            .map(str::to_string)
+            .ok_or_else(|| format!("peer_paths.py output has no `{key}`"))
+    };
+    let prefix = PathBuf::from(field("pinocchio_prefix")?);
+    let mujoco_include = field("mujoco_include")?;
+    let mujoco_lib = PathBuf::from(field("mujoco_lib")?);
+    let mujoco_lib_file = field("mujoco_lib_file")?;
+    let versions = match paths["versions"].as_object() {
+        Some(v) => v
+            .iter()
+            .map(|(k, v)| format!("{k} {}", v.as_str().unwrap_or("?")))
+            .collect::<Vec<_>>()
+            .join(", "),
+        None => String::from("unknown"),
+    };
+
+    let peers_dir = bench_dir.join("peers");
+    std::fs::create_dir_all(&peers_dir)
+        .map_err(|e| format!("cannot create {}: {e}", peers_dir.display()))?;
+
+    // The wheel's libraries are built for baseline x86-64: code compiled with AVX enabled
+    // lays out Eigen's fixed-size types differently and crashes in the URDF parser, so the
+    // Pinocchio program gets every native extension except AVX (and so FMA, AVX-512).
+    let include = prefix.join("include");
+    let lib = prefix.join("lib");
+    let mut pin_args: Vec<String> = ["-O3", "-march=native", "-mno-avx", "-std=c++17", "-DNDEBUG"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for d in paths["pinocchio_defines"].as_array().into_iter().flatten() {
+        if let Some(d) = d.as_str() {
+            pin_args.push(format!("-D{d}"));
+        }
+    }
+    for dir in [
+        include.clone(),
+        include.join("eigen3"),
+        include.join("urdfdom_headers"),
+    ] {
+        pin_args.push(format!("-I{}", dir.display()));
+    }
+    let pin_flags = pin_args[..5].join(" ");
+    let pin_src = root.join("xtask/bench/pinocchio_bench.cpp");
+    let pin_out = peers_dir.join("pinocchio_bench");
+    pin_args.push(pin_src.display().to_string());
+    pin_args.extend(["-o".to_string(), pin_out.display().to_string()]);
+    pin_args.push(format!("-L{}", lib.display()));
+    pin_args.push(format!("-Wl,-rpath,{}", lib.display()));
+    for l in [
+        "pinocchio_parsers",
+        "pinocchio_default",
+        "urdfdom_model",
+        "boost_filesystem",
+    ] {
+        pin_args.push(format!("-l{l}"));
+    }
+    compile_cached(&pin_src, &pin_out, &pin_args)?;
+
+    let mj_src = root.join("xtask/bench/mujoco_bench.cpp");
+    let mj_out = peers_dir.join("mujoco_bench");
+    let mj_args: Vec<String> = vec![
+        "-O3".into(),
+        "-march=native".into(),
+        "-std=c++17".into(),
+        format!("-I{mujoco_include}"),
+        mj_src.display().to_string(),
+        "-o".into(),
+        mj_out.display().to_string(),
+        mujoco_lib.join(&mujoco_lib_file).display().to_string(),
+        format!("-Wl,-rpath,{}", mujoco_lib.display()),
+    ];
+    compile_cached(&mj_src, &mj_out, &mj_args)?;
+
+    Ok(PeerSetup {
+        pinocchio_bench: pin_out,
+        mujoco_bench: mj_out,
+        versions,
+        pinocchio_flags: pin_flags,
+    })
+}
+
+/// `g++ args`, unless `out` was built from the same source with the same arguments.
+fn compile_cached(src: &Path, out: &Path, args: &[String]) -> Result<(), String> {
+    let stamp = out.with_extension("args");
+    let source = std::fs::read(src).map_err(|e| format!("cannot read {}: {e}", src.display()))?;
+    let key = format!("{}\n{}", args.join(" "), fnv1a(&source));
+    if out.exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(key.as_str()) {
+        return Ok(());
+    }
+    eprintln!("compiling {} (Pinocchio's takes minutes)", src.display());
+    output_of(
+        Command::new("g++").args(args),
+        &format!("g++ {}", src.display()),
+    )?;
+    std::fs::write(&stamp, key).map_err(|e| format!("cannot write {}: {e}", stamp.display()))
+}
+
+/// FNV-1a hash of a file's bytes (to notice an edited source).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Exports one model, writes its benchmark state and runs both peers on it.
+fn run_peers(
+    root: &Path,
+    bench_dir: &Path,
+    nmsim: &Path,
+    probe: &Path,
+    setup: &PeerSetup,
+    timing: &ModelcTiming,
+) -> Peers {
+    let dir = bench_dir.join("peers");
+    let name = &timing.name;
+    let state = dir.join(format!("{name}.state"));
+    let prepared = output_of(Command::new(probe).arg(name).arg(&state), "probe").and_then(|_| {
+        let mut files = Vec::new();
+        for (format, ext) in [("urdf", "urdf"), ("mjcf", "xml")] {
+            let file = dir.join(format!("{name}.{ext}"));
+            output_of(
+                Command::new(nmsim)
+                    .args(["export", "--model", name, "--format", format, "--out"])
+                    .arg(&file)
+                    .arg("--models-dir")
+                    .arg(root.join("models")),
+                &format!("nmsim export --format {format}"),
+            )?;
+            files.push(file);
+        }
+        Ok(files)
+    });
+    let files = match prepared {
+        Ok(f) => f,
+        Err(e) => {
+            return Peers {
+                pinocchio: Some(Err(e.clone())),
+                mujoco: Some(Err(e)),
+            }
+        }
+    };
+    let g = timing.gravity;
+    let pinocchio = output_of(
+        Command::new(&setup.pinocchio_bench)
+            .arg(&files[0])
+            .args([g[0], g[1], g[2]].map(|x| format!("{x:e}")))
+            .arg(&state),
+        "pinocchio_bench",
+    )
+    .and_then(|out| {
+        let kv = key_values(&out);
+        Ok(PinTimes {
+            aba: number(&kv, "aba_ns")?,
+            crba: number(&kv, "crba_ns")?,
+            rnea: number(&kv, "rnea_ns")?,
+            check: check(&kv)?,
+        })
+    });
+    let mujoco = output_of(
+        Command::new(&setup.mujoco_bench).arg(&files[1]).arg(&state),
+        "mujoco_bench",
+    )
+    .and_then(|out| {
+        let kv = key_values(&out);
+        Ok(MjTimes {
+            forward: number(&kv, "forward_ns")?,
+            check: check(&kv)?,
+        })
+    });
+    for (peer, r) in [
+        ("pinocchio", pinocchio.as_ref().err()),
+        ("mujoco", mujoco.as_ref().err()),
+    ] {
+        if let Some(e) = r {
+            eprintln!("{name}: {peer}: {e}");
+        }
+    }
+    Peers {
+        pinocchio: Some(pinocchio),
+        mujoco: Some(mujoco),
+    }
+}
+
+/// `key value` lines of a peer program's output.
+fn key_values(out: &str) -> BTreeMap<String, String> {
+    out.lines()
+        .filter_map(|l| l.split_once(' '))
+        .map(|(k, v)| (k.to_string(), v.trim().to_string()))
+        .collect()
+}
+
+fn number(kv: &BTreeMap<String, String>, key: &str) -> Result<f64, String> {
+    kv.get(key)
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| format!("peer output has no number `{key}`"))
+}
+
+fn check(kv: &BTreeMap<String, String>) -> Result<Check, String> {
+    Ok(Check {
+        max_abs_diff: number(kv, "check_max_abs_diff")?,
+        max_abs_udot: number(kv, "check_max_abs_udot")?,
+    })
+}
+
+/// Clean build time of the `generated` crate alone, release then dev, in its own target
+/// directory (dependencies built beforehand and kept).
+fn build_time(root: &Path, bench_dir: &Path) -> Result<BuildTime, String> {
+    let dir = bench_dir.join("build-target");
+    let timed = |profile: &[&str]| -> Result<f64, String> {
+        let build = |what: &str| {
+            cargo(root)
+                .args(["build", "-p", "generated", "--target-dir"])
+                .arg(&dir)
+                .args(profile)
+                .status_ok(what)
+        };
+        build("cargo build -p generated (dependencies)")?;
+        cargo(root)
+            .args(["clean", "-p", "generated", "--target-dir"])
+            .arg(&dir)
+            .args(profile)
+            .status_ok("cargo clean -p generated")?;
+        let start = Instant::now();
+        build("cargo build -p generated")?;
+        Ok(start.elapsed().as_secs_f64())
+    };
+    let release_s = timed(&["--release"])?;
+    let dev_s = timed(&[])?;
+    Ok(BuildTime { release_s, dev_s })
+}
+
+/// CPU, cores, date, toolchains and load.
+fn machine_info() -> Vec<(String, String)> {
+    let run = |program: &str, args: &[&str]| -> String {
+        Command::new(program)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+            .unwrap_or_else(|| "unknown".to_string())
+    };
+    let lscpu = run("lscpu", &[]);
+    let cpu_field = |key: &str| {
+        lscpu
+            .lines()
+            .find_map(|l| l.strip_prefix(key).map(|v| v.trim().to_string()))
+            .unwrap_or_else(|| "unknown".to_string())
+    };
+    let gxx = run("g++", &["--version"]);
+    vec![
+        ("date (UTC)".into(), run("date", &["-u", "+%Y-%m-%d %H:%M"])),
+        ("CPU".into(), cpu_field("Model name:")),
+        ("cores (nproc)".into(), run("nproc", &[])),
+        ("kernel".into(), run("uname", &["-sr"])),
+        ("rustc".into(), run("rustc", &["-V"])),
+        (
+            "g++".into(),
+            gxx.lines().next().unwrap_or("unknown").to_string(),
+        ),
+        ("load average at start".into(), load_average()),
+    ]
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".to_string())
+}
+
+/// A time in ns, with a precision that suits its size.
+fn ns(x: f64) -> String {
+    if x >= 100.0 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.1}")
+    }
+}
+
+fn ratio(a: f64, b: f64) -> String {
+    format!("{:.2}", a / b)
+}
+
+/// The generated section of `BENCHMARKS.md`.
+fn render(r: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{BEGIN}\n");
+    let _ = writeln!(s, "## Run\n\n| | |\n|---|---|");
+    for (k, v) in &r.machine {
+        let _ = writeln!(s, "| {k} | {v} |");
+    }
+    let _ = writeln!(s, "| load average at end | {} |", r.load_after);
+    if let Some(Ok(p)) = &r.peer_setup {
+        let _ = writeln!(s, "| peer wheels | {} |", p.versions);
+        let _ = writeln!(s, "| Pinocchio program flags | `{}` |", p.pinocchio_flags);
+    }
+    s.push('\n');
+    if let Some(stale) = &r.stale {
+        let _ = writeln!(
+            s,
+            "**Generated code was stale relative to `models/` during this run** (benchmarked as \
+             it was): {}\n",
+            stale.lines().next().unwrap_or("")
+        );
+    }
+
+    render_targets(&mut s, r);
+
+    let _ = writeln!(
+        s,
+        "## Forward dynamics per model\n\n\
+         Median ns per call. Ours: criterion, one fixed random state. Peers: median of 15 runs \
+         cycling over 32 random states (q, u in [-1, 1], tau in [-10, 10]). \
+         `fd` = `runtime::dynamics::forward_dynamics` through the `System` trait (M, F, q', \
+         sparse LTDL factor and solve); `direct fd` = the same from the module's fixed-array \
+         functions on the stack; `solve` = factor + solve alone; ABA, CRBA, RNEA (with zero \
+         acceleration, i.e. the bias forces) are Pinocchio's, `mj_forward` MuJoCo's.\n"
+    );
+    for model in &r.generated_models {
+        let get = |stage: &str| r.ours.get(&(model.clone(), stage.to_string())).copied();
+        let n_q = r
+            .modelc
+            .iter()
+            .find(|t| &t.name == model)
+            .map_or(String::from("?"), |t| t.n_q.to_string());
+        let _ = writeln!(s, "### {model} ({n_q} DOF)\n");
+        let _ = writeln!(s, "| ours | ns |\n|---|---:|");
+        for (label, stage) in [
+            ("mass matrix M", "mass_matrix"),
+            ("forcing F", "forcing"),
+            ("solve", "solve"),
+            ("fd", "forward_dynamics"),
+            ("direct fd", "direct_forward_dynamics"),
+        ] {
+            if let Some(x) = get(stage) {
+                let _ = writeln!(s, "| {label} | {} |", ns(x));
+            }
+        }
+        s.push('\n');
+        let peers = r.peers.get(model);
+        let fd = get("forward_dynamics");
+        let direct = get("direct_forward_dynamics");
+        match peers.and_then(|p| p.pinocchio.as_ref()) {
+            Some(Ok(p)) => {
+                let _ = writeln!(s, "| Pinocchio | ns | ours / it |\n|---|---:|---|");
+                if let (Some(fd), Some(direct)) = (fd, direct) {
+                    let _ = writeln!(
+                        s,
+                        "| ABA | {} | fd {}, direct fd {} |",
+                        ns(p.aba),
+                        ratio(fd, p.aba),
+                        ratio(direct, p.aba)
+                    );
+                }
+                if let Some(m) = get("mass_matrix") {
+                    let _ = writeln!(s, "| CRBA | {} | M {} |", ns(p.crba), ratio(m, p.crba));
+                }
+                if let Some(f) = get("forcing") {
+                    let _ = writeln!(s, "| RNEA | {} | F {} |", ns(p.rnea), ratio(f, p.rnea));
+                }
+                let _ = writeln!(
+                    s,
+                    "\nPinocchio's ABA at our state: {}.\n",
+                    p.check.describe()
+                );
+            }
+            Some(Err(e)) => {
+                let _ = writeln!(s, "Pinocchio: failed: `{}`\n", first_line(e));
+            }
+            None => {}
+        }
+        match peers.and_then(|p| p.mujoco.as_ref()) {
+            Some(Ok(m)) => {
+                if let (Some(fd), Some(direct)) = (fd, direct) {
+                    let _ = writeln!(
+                        s,
+                        "MuJoCo `mj_forward`: {} ns; ours / it: fd {}, direct fd {}. \
+                         Its `qacc` at our state: {}.\n",
+                        ns(m.forward),
+                        ratio(fd, m.forward),
+                        ratio(direct, m.forward),
+                        m.check.describe()
+                    );
+                }
+            }
+            Some(Err(e)) => {
+                let _ = writeln!(s, "MuJoCo: failed: `{}`\n", first_line(e));
+            }
+            None => {}
+        }
+    }
+    if let Some(Err(e)) = &r.peer_setup {
+        let _ = writeln!(s, "Peers not run: `{}`\n", first_line(e));
+    }
+
+    let _ = writeln!(
+        s,
+        "## modelc per model\n\n\
+         Release build of `modelc`, wall time, best of the runs shown. `compile` is \
+         `modelc::compile` (everything); the stages are timed separately: parse (TOML, \
+         validation, lowering to the tree), Kane derivation, emission, rustfmt. Lines, bytes and \
+         operations of the generated module.\n\n\
+         | model | DOF | compile (s) | parse | derive | emit | rustfmt | runs | lines | bytes | operations |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for t in &r.modelc {
+        let _ = writeln!(
+            s,
+            "| {} (`{}`) | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
+            t.name,
+            t.source_file,
+            t.n_q,
+            t.compile_s,
+            t.parse_s,
+            t.derive_s,
+            t.emit_s,
+            t.rustfmt_s,
+            t.runs,
+            t.lines,
+            t.bytes,
+            t.operations
+        );
+    }
+    s.push('\n');
+
+    let _ = writeln!(s, "## Build time of `generated/`\n");
+    match &r.build {
+        Some(Ok(b)) => {
+            let _ = writeln!(
+                s,
+                "Clean build of the `generated` crate alone (its dependency `runtime` already \
+                 built), own target directory: release {:.1} s, dev (the test profile: \
+                 opt-level 1, no debug info) {:.1} s.\n",
+                b.release_s, b.dev_s
+            );
+        }
+        Some(Err(e)) => {
+            let _ = writeln!(s, "Failed: `{}`\n", first_line(e));
+        }
+        None => {
+            let _ = writeln!(s, "Not measured in this run (`--no-build-time`).\n");
+        }
+    }
+    let _ = writeln!(s, "{END}");
+    s
+}
+
+/// The issue's targets, judged on the skeleton (or the chain while it is not generated).
+fn render_targets(s: &mut String, r: &Report) {
+    let model = if r.generated_models.iter().any(|m| m == TARGET_MODEL) {
+        TARGET_MODEL
+    } else {
+        FALLBACK_MODEL
+    };
+    let _ = writeln!(s, "## Targets\n");
+    if model != TARGET_MODEL {
+        let _ = writeln!(
+            s,
+            "`{TARGET_MODEL}` is not among the generated models in this run: judged on \
+             `{FALLBACK_MODEL}` instead.\n"
+        );
+    }
+    let _ = writeln!(s, "| target | measured | result |\n|---|---|---|");
+    let pass = |ok: bool| if ok { "PASS" } else { "FAIL" };
+    match r.modelc.iter().find(|t| t.name == model) {
+        Some(t) => {
+            let _ = writeln!(
+                s,
+                "| modelc compiles `{model}` in under 1 s | {:.3} s | {} |",
+                t.compile_s,
+                pass(t.compile_s < 1.0)
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "| modelc compiles `{model}` in under 1 s | not measured | — |"
+            );
+        }
+    }
+    let fd = r
+        .ours
+        .get(&(model.to_string(), "forward_dynamics".to_string()));
+    let aba = r
+        .peers
+        .get(model)
+        .and_then(|p| p.pinocchio.as_ref())
+        .and_then(|p| p.as_ref().ok());
+    match (fd, aba) {
+        (Some(fd), Some(p)) => {
+            let _ = writeln!(
+                s,
+                "| generated `{model}` forward dynamics ≤ 0.5 × Pinocchio ABA | {} ns / {} ns = {} | {} |",
+                ns(*fd),
+                ns(p.aba),
+                ratio(*fd, p.aba),
+                pass(fd / p.aba <= 0.5)
+            );
+        }
+        _ => {
+            let _ = writeln!(
+                s,
+                "| generated `{model}` forward dynamics ≤ 0.5 × Pinocchio ABA | not measured | — |"
+            );
+        }
+    }
+    s.push('\n');
+}
+
+fn first_line(e: &str) -> String {
+    e.lines()
+        .next()
+        .unwrap_or("")
+        .replace('`', "'")
+        .chars()
+        .take(300)
+        .collect()
+}
+
+/// `old` with its generated section replaced by `section` (appended when it has none).
+fn splice(old: Option<&str>, section: &str) -> String {
+    let old = old.unwrap_or(
+        "# Benchmarks\n\nWritten by `cargo xtask bench` (see `xtask/src/bench.rs`).\n\n",
+    );
+    match (old.find("<!-- bench:begin"), old.find(END)) {
+        (Some(b), Some(e)) if e > b => {
+            format!(
+                "{}{}{}",
+                &old[..b],
+                section,
+                &old[e + END.len()..].trim_start_matches('\n')
+            )
+        }
+        _ => format!("{}\n{}", old.trim_end(), section),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splice_replaces_only_the_generated_section() {
+        let old = format!("# B\n\nprose\n\n{BEGIN}\nold table\n{END}\n\nafter\n");
+        let new = splice(Some(&old), &format!("{BEGIN}\nnew\n{END}\n"));
+        assert_eq!(new, format!("# B\n\nprose\n\n{BEGIN}\nnew\n{END}\nafter\n"));
+        let fresh = splice(None, &format!("{BEGIN}\nx\n{END}\n"));
+        assert!(fresh.starts_with("# Benchmarks"));
+        assert!(fresh.contains("\nx\n"));
+    }
+
+    #[test]
+    fn peer_output_parsing() {
+        let kv =
+            key_values("nq 24\naba_ns 3400.5\ncheck_max_abs_diff 1e-12\ncheck_max_abs_udot 3\n");
+        assert_eq!(number(&kv, "aba_ns").unwrap(), 3400.5);
+        assert!(number(&kv, "crba_ns").is_err());
+        assert!(check(&kv).unwrap().agrees());
+        let bad = key_values("check_max_abs_diff 0.1\ncheck_max_abs_udot 3\n");
+        assert!(!check(&bad).unwrap().agrees());
+    }
+}
