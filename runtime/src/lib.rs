@@ -10,6 +10,7 @@ pub mod dynamics;
 pub mod elements;
 pub mod integrate;
 pub mod muscle;
+pub mod musculoskeletal;
 pub mod passive;
 pub mod rbd;
 pub mod solve;

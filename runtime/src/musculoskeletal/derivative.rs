@@ -1,0 +1,276 @@
+//! The full state derivative of a musculoskeletal model: skeleton, muscles, ground contact,
+//! passive joint moments, and optional supports and external generalised forces.
+
+use crate::contact::{contact_force, ContactParams};
+use crate::integrate::{Ode, OdeError};
+use crate::muscle::{evaluate, MuscleOutput, MuscleParams, MuscleState};
+use crate::solve::{ltdl_factor, ltdl_solve};
+use crate::system::System;
+use crate::tree::Vec3;
+
+use super::state::StateLayout;
+use super::stimulation::Stimulation;
+use super::support::Support;
+
+/// Everything the last derivative evaluation computed besides the rates, for recording
+/// (MuJoCo's stage outputs). All vectors are allocated once, with the lengths given.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outputs {
+    /// Time of the evaluation (s).
+    pub t: f64,
+    /// Stimulation `STIM` as given by the source (before clamping), `n_m`.
+    pub stim: Vec<f64>,
+    /// Musculotendon length (m), `n_m`.
+    pub mtu_length: Vec<f64>,
+    /// Musculotendon lengthening speed (m/s), `n_m`.
+    pub mtu_speed: Vec<f64>,
+    /// Per muscle: activation rate, `dL_CE/dt`, tendon, CE and PEE force, `F_isom`; `n_m`.
+    pub muscles: Vec<MuscleOutput>,
+    /// Tendon force along each path (N), `n_m` (= `muscles[i].tendon_force()`).
+    pub tensions: Vec<f64>,
+    /// Ground-frame position of each contact point (m), `n_contact`.
+    pub contact_positions: Vec<Vec3>,
+    /// Ground-frame velocity of each contact point (m/s), `n_contact`.
+    pub contact_velocities: Vec<Vec3>,
+    /// Ground reaction force on each contact point (N, ground frame), `n_contact`.
+    pub contact_forces: Vec<Vec3>,
+    /// Moment of each passive element of [`System::passive_moments`] (N·m), in its order.
+    pub passive_moments: Vec<f64>,
+    /// Generalised force of the support, per coordinate (zero where there is none), `n_q`.
+    pub support: Vec<f64>,
+    /// Total generalised force passed to the forcing: passive + support + external, `n_q`.
+    pub tau: Vec<f64>,
+    /// Right-hand side `F` of `M u' = F`, muscle tensions included, `n_q`.
+    pub forcing: Vec<f64>,
+    /// Accelerations `u'`, `n_q`.
+    pub udot: Vec<f64>,
+}
+
+impl Outputs {
+    fn new(sys: &dyn System, layout: StateLayout) -> Self {
+        let (n, m, c) = (layout.n_q, layout.n_muscle, sys.contact_points().len());
+        Outputs {
+            t: 0.0,
+            stim: vec![0.0; m],
+            mtu_length: vec![0.0; m],
+            mtu_speed: vec![0.0; m],
+            muscles: vec![MuscleOutput::default(); m],
+            tensions: vec![0.0; m],
+            contact_positions: vec![[0.0; 3]; c],
+            contact_velocities: vec![[0.0; 3]; c],
+            contact_forces: vec![[0.0; 3]; c],
+            passive_moments: vec![0.0; sys.passive_moments().len()],
+            support: vec![0.0; n],
+            tau: vec![0.0; n],
+            forcing: vec![0.0; n],
+            udot: vec![0.0; n],
+        }
+    }
+
+    /// Sum of the ground reaction forces on all contact points (N).
+    pub fn total_contact_force(&self) -> Vec3 {
+        self.contact_forces.iter().fold([0.0; 3], |acc, f| {
+            [acc[0] + f[0], acc[1] + f[1], acc[2] + f[2]]
+        })
+    }
+
+    /// Sum of the vertical ground reaction forces on the contact points `points` (indices
+    /// into the contact points), e.g. one foot's (N).
+    pub fn vertical_contact_force(&self, points: &[usize]) -> f64 {
+        points.iter().map(|&i| self.contact_forces[i][1]).sum()
+    }
+}
+
+/// A musculoskeletal [`System`] as the ODE `x' = f(t, x)` of the state
+/// `x = [q, u, activation, L_CE]` ([`StateLayout`]).
+///
+/// One evaluation:
+/// 1. `STIM(t)` from the stimulation source;
+/// 2. musculotendon lengths and speeds ([`System::muscle_paths`]);
+/// 3. per muscle, [`evaluate`]: activation rate (5.5), `dL_CE/dt` and tendon force (5.6 to
+///    5.11); the activation and `L_CE` are used as the integrator gives them (the muscle code
+///    clamps the active state to `[ACTIVATION_MIN, 1]` where it divides by it);
+/// 4. contact point kinematics, and the Anderson ground reaction force of each contact point
+///    into its slot of the point forces ([`System::contact_points`]); other force points get
+///    no force (the muscles act through [`System::forcing_with_tensions`]);
+/// 5. passive joint moments ([`System::passive_moments`]), the support and the external
+///    generalised forces, summed into `tau`;
+/// 6. mass matrix and [`System::forcing_with_tensions`], `M u' = F` solved with the
+///    tree-sparse `LᵀDL` factorisation, and `q' = G(q, u)`.
+///
+/// A state with a non-finite component gets an all-NaN derivative rather than an error, so
+/// adaptive integrators see the blow-up as what it is (and retry with smaller steps before
+/// naming the components); a mass matrix that is not positive definite at a finite state is
+/// an [`OdeError`]. Nothing allocates after [`MusculoskeletalOde::new`].
+pub struct MusculoskeletalOde<'a> {
+    sys: &'a dyn System,
+    layout: StateLayout,
+    params: &'a [MuscleParams],
+    stimulation: Box<dyn Stimulation + 'a>,
+    /// Ground contact constants (default: the thesis's).
+    pub contact: ContactParams,
+    /// Optional supporting spring-dampers.
+    pub support: Support,
+    /// Constant external generalised forces, one per coordinate (zero by default).
+    pub external_tau: Vec<f64>,
+    outputs: Outputs,
+    point_forces: Vec<Vec3>,
+    factor: Vec<f64>,
+    qdot: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl<'a> MusculoskeletalOde<'a> {
+    /// The ODE of `sys` driven by `stimulation`, with the thesis's contact constants, no
+    /// support and no external forces.
+    pub fn new(sys: &'a dyn System, stimulation: Box<dyn Stimulation + 'a>) -> Self {
+        let layout = StateLayout::of(sys);
+        let n = layout.n_q;
+        assert_eq!(
+            sys.muscle_params().len(),
+            layout.n_muscle,
+            "model `{}`: one parameter set per muscle",
+            sys.name()
+        );
+        MusculoskeletalOde {
+            sys,
+            layout,
+            params: sys.muscle_params(),
+            stimulation,
+            contact: ContactParams::default(),
+            support: Support::default(),
+            external_tau: vec![0.0; n],
+            outputs: Outputs::new(sys, layout),
+            point_forces: vec![[0.0; 3]; sys.force_points().len()],
+            factor: vec![0.0; n * n],
+            qdot: vec![0.0; n],
+            scratch: vec![0.0; layout.dim()],
+        }
+    }
+
+    /// The model.
+    pub fn system(&self) -> &'a dyn System {
+        self.sys
+    }
+
+    /// The state layout.
+    pub fn layout(&self) -> StateLayout {
+        self.layout
+    }
+
+    /// The outputs of the last evaluation.
+    pub fn outputs(&self) -> &Outputs {
+        &self.outputs
+    }
+
+    /// Replace the stimulation source.
+    pub fn set_stimulation(&mut self, stimulation: Box<dyn Stimulation + 'a>) {
+        self.stimulation = stimulation;
+    }
+
+    /// Evaluate at `(t, x)` for its outputs (the rate is discarded): after an integrator step
+    /// the outputs hold the last stage evaluated, not the accepted state.
+    pub fn evaluate(&mut self, t: f64, x: &[f64]) -> Result<&Outputs, OdeError> {
+        let mut scratch = std::mem::take(&mut self.scratch);
+        let result = self.derivative(t, x, &mut scratch);
+        self.scratch = scratch;
+        result.map(|()| &self.outputs)
+    }
+
+    fn eval(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), OdeError> {
+        let layout = self.layout;
+        let sys = self.sys;
+        let n = layout.n_q;
+        let state = layout.split(x);
+        let out = &mut self.outputs;
+        out.t = t;
+
+        // 1-3: stimulation, paths, muscles.
+        self.stimulation.fill(t, &mut out.stim);
+        sys.muscle_paths(state.q, state.u, &mut out.mtu_length, &mut out.mtu_speed);
+        let (dq_du, rest) = dxdt.split_at_mut(2 * n);
+        let (d_activation, d_l_ce) = rest.split_at_mut(layout.n_muscle);
+        for i in 0..layout.n_muscle {
+            let muscle_state = MuscleState {
+                activation: state.activation[i],
+                l_ce: state.l_ce[i],
+            };
+            let o = evaluate(
+                &self.params[i],
+                &muscle_state,
+                out.stim[i],
+                out.mtu_length[i],
+            );
+            out.muscles[i] = o;
+            out.tensions[i] = o.tendon_force();
+            d_activation[i] = o.activation_rate;
+            d_l_ce[i] = o.l_ce_rate();
+        }
+
+        // 4: ground contact.
+        sys.contact_kinematics(
+            state.q,
+            state.u,
+            &mut out.contact_positions,
+            &mut out.contact_velocities,
+        );
+        self.point_forces.fill([0.0; 3]);
+        for (i, &slot) in sys.contact_points().iter().enumerate() {
+            let f = contact_force(
+                out.contact_positions[i],
+                out.contact_velocities[i],
+                &self.contact,
+            );
+            out.contact_forces[i] = f;
+            self.point_forces[slot] = f;
+        }
+
+        // 5: generalised forces.
+        out.tau.copy_from_slice(&self.external_tau);
+        for (j, (k, law)) in sys.passive_moments().iter().enumerate() {
+            let m = law.moment(state.q[*k], state.u[*k]);
+            out.passive_moments[j] = m;
+            out.tau[*k] += m;
+        }
+        out.support.fill(0.0);
+        self.support.add_to(state.q, state.u, &mut out.support);
+        for (t, s) in out.tau.iter_mut().zip(&out.support) {
+            *t += s;
+        }
+
+        // 6: equations of motion.
+        sys.mass_matrix(state.q, &mut self.factor);
+        sys.forcing_with_tensions(
+            state.q,
+            state.u,
+            &out.tau,
+            &self.point_forces,
+            &out.tensions,
+            &mut out.forcing,
+        );
+        let parents = sys.coordinate_parents();
+        ltdl_factor(&mut self.factor, n, parents).map_err(|e| {
+            OdeError::new(format!("model `{}` at t = {t} s: {e}", sys.name()))
+        })?;
+        out.udot.copy_from_slice(&out.forcing);
+        ltdl_solve(&self.factor, n, parents, &mut out.udot);
+        sys.coordinate_rates(state.q, state.u, &mut self.qdot);
+        dq_du[..n].copy_from_slice(&self.qdot);
+        dq_du[n..].copy_from_slice(&out.udot);
+        Ok(())
+    }
+}
+
+impl Ode for MusculoskeletalOde<'_> {
+    fn dim(&self) -> usize {
+        self.layout.dim()
+    }
+
+    fn derivative(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), OdeError> {
+        if !x.iter().all(|v| v.is_finite()) {
+            dxdt.fill(f64::NAN);
+            return Ok(());
+        }
+        self.eval(t, x, dxdt)
+    }
+}

@@ -1,0 +1,292 @@
+//! Forward simulation of a [`MusculoskeletalOde`] with Dormand-Prince, delivering the state and
+//! the outputs on a fixed time grid, and naming the state variables when it diverges.
+
+use std::ops::ControlFlow;
+
+use crate::integrate::{DormandPrince, IntegrateError, IntegrationStats};
+use crate::tree::Vec3;
+
+use super::derivative::{MusculoskeletalOde, Outputs};
+use super::state::{name_indices, StateLayout};
+
+/// Settings of [`simulate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimulationSettings {
+    /// End time (s); the simulation starts at 0.
+    pub duration: f64,
+    /// Interval of the output grid (s); the last output is at `duration`.
+    pub output_step: f64,
+    /// Relative tolerance of Dormand-Prince.
+    pub rtol: f64,
+    /// Absolute tolerance of Dormand-Prince.
+    pub atol: f64,
+    /// Largest step (s); `None` for the output interval.
+    pub h_max: Option<f64>,
+}
+
+impl Default for SimulationSettings {
+    /// The thesis's 1.68 s, outputs every 2 ms, `rtol` 1e-6, `atol` 1e-8.
+    fn default() -> Self {
+        SimulationSettings {
+            duration: 1.68,
+            output_step: 0.002,
+            rtol: 1e-6,
+            atol: 1e-8,
+            h_max: None,
+        }
+    }
+}
+
+/// Why a simulation stopped before its end.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    #[error("invalid simulation settings: {0}")]
+    Invalid(String),
+    /// Every retry of the step after `t` gave non-finite values in `variables`.
+    #[error(
+        "simulation of `{model}` diverged after t = {t} s: non-finite {} in the next step",
+        .variables.join(", ")
+    )]
+    Diverged {
+        model: String,
+        t: f64,
+        variables: Vec<String>,
+    },
+    /// The integrator gave up at `t` for another reason (step size underflow, too many steps,
+    /// a model error).
+    #[error("simulation of `{model}` stopped at t = {t} s: {message}")]
+    Failed {
+        model: String,
+        t: f64,
+        message: String,
+    },
+    /// The output callback asked to stop (for example, it could not write).
+    #[error("simulation of `{model}` stopped by its output at t = {t} s")]
+    Stopped { model: String, t: f64 },
+}
+
+impl SimulationError {
+    /// Time of the last good state, when the error has one.
+    pub fn time(&self) -> Option<f64> {
+        match self {
+            SimulationError::Invalid(_) => None,
+            SimulationError::Diverged { t, .. }
+            | SimulationError::Failed { t, .. }
+            | SimulationError::Stopped { t, .. } => Some(*t),
+        }
+    }
+}
+
+/// Counters of a finished simulation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SimulationStats {
+    pub accepted: usize,
+    pub rejected: usize,
+    pub evaluations: usize,
+    /// Outputs delivered.
+    pub outputs: usize,
+    /// Time reached (s).
+    pub t_end: f64,
+}
+
+fn check(settings: &SimulationSettings) -> Result<(), SimulationError> {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    let bad = |m: String| Err(SimulationError::Invalid(m));
+    if !positive(settings.duration) {
+        return bad(format!(
+            "duration must be positive, got {}",
+            settings.duration
+        ));
+    }
+    if !positive(settings.output_step) {
+        return bad(format!(
+            "output step must be positive, got {}",
+            settings.output_step
+        ));
+    }
+    if settings.duration / settings.output_step > 1e8 {
+        return bad(format!(
+            "output step {} would give more than 1e8 outputs over {} s",
+            settings.output_step, settings.duration
+        ));
+    }
+    if !positive(settings.rtol) || !positive(settings.atol) {
+        return bad(format!(
+            "tolerances must be positive, got rtol {} and atol {}",
+            settings.rtol, settings.atol
+        ));
+    }
+    if let Some(h) = settings.h_max {
+        if !positive(h) {
+            return bad(format!("largest step must be positive, got {h}"));
+        }
+    }
+    Ok(())
+}
+
+/// The output times: multiples of `output_step` from 0, and `duration` last.
+pub fn output_times(settings: &SimulationSettings) -> Vec<f64> {
+    let dt = settings.output_step;
+    let count = (settings.duration / dt * (1.0 + 1e-12)).floor() as usize;
+    let mut times: Vec<f64> = (0..=count).map(|i| i as f64 * dt).collect();
+    if settings.duration - times[count] > 1e-9 * dt {
+        times.push(settings.duration);
+    } else {
+        times[count] = settings.duration;
+    }
+    times
+}
+
+/// Integrate `ode` from the state `x` at t = 0 to `settings.duration` with Dormand-Prince,
+/// calling `on_output(t, x, outputs)` at every output time (`t = 0` first), with the outputs
+/// evaluated at that state. The integration restarts at each output time (continuing with the
+/// last step size), so outputs are exact states, not interpolants.
+///
+/// On error `x` holds the last good state, which `on_output` has seen if it was on the grid;
+/// a diverging run names the offending state variables ([`super::state_names`]).
+pub fn simulate(
+    ode: &mut MusculoskeletalOde<'_>,
+    x: &mut [f64],
+    settings: &SimulationSettings,
+    on_output: &mut dyn FnMut(f64, &[f64], &Outputs) -> ControlFlow<()>,
+) -> Result<SimulationStats, SimulationError> {
+    check(settings)?;
+    let sys = ode.system();
+    let model = sys.name().to_string();
+    let layout = ode.layout();
+    assert_eq!(x.len(), layout.dim(), "musculoskeletal state length");
+    let times = output_times(settings);
+    let mut dp = DormandPrince::new(layout.dim());
+    dp.rtol = settings.rtol;
+    dp.atol = settings.atol;
+    dp.h_max = Some(settings.h_max.unwrap_or(settings.output_step));
+    let mut stats = SimulationStats::default();
+    let failed = |t: f64, e: IntegrateError| match e {
+        IntegrateError::NonFinite { t, indices } => SimulationError::Diverged {
+            model: model.clone(),
+            t,
+            variables: name_indices(sys, &indices),
+        },
+        IntegrateError::InvalidInput { message } => SimulationError::Invalid(message),
+        other => SimulationError::Failed {
+            model: model.clone(),
+            t: match &other {
+                IntegrateError::StepSizeUnderflow { t, .. }
+                | IntegrateError::Ode { t, .. }
+                | IntegrateError::TooManySteps { t, .. } => *t,
+                _ => t,
+            },
+            message: other.to_string(),
+        },
+    };
+    let mut deliver = |ode: &mut MusculoskeletalOde<'_>,
+                       t: f64,
+                       x: &[f64],
+                       stats: &mut SimulationStats|
+     -> Result<(), SimulationError> {
+        let outputs = ode.evaluate(t, x).map_err(|e| SimulationError::Failed {
+            model: model.clone(),
+            t,
+            message: e.to_string(),
+        })?;
+        stats.outputs += 1;
+        stats.t_end = t;
+        if on_output(t, x, outputs).is_break() {
+            return Err(SimulationError::Stopped {
+                model: model.clone(),
+                t,
+            });
+        }
+        Ok(())
+    };
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(SimulationError::Diverged {
+            model: model.clone(),
+            t: 0.0,
+            variables: name_indices(sys, &[i]),
+        });
+    }
+    deliver(ode, 0.0, x, &mut stats)?;
+    for w in times.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        let step: IntegrationStats = dp
+            .integrate(ode, t0, t1, x, &mut |_, _| ControlFlow::Continue(()))
+            .map_err(|e| failed(t0, e))?;
+        stats.accepted += step.accepted;
+        stats.rejected += step.rejected;
+        stats.evaluations += step.evaluations;
+        if step.last_step > 0.0 {
+            dp.h_init = Some(step.last_step);
+        }
+        deliver(ode, t1, x, &mut stats)?;
+    }
+    Ok(stats)
+}
+
+/// A simulation kept in memory: times, states, tendon forces, stimulation and contact forces at
+/// every output.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Recording {
+    /// State layout of the rows.
+    pub layout: StateLayout,
+    /// Number of contact points.
+    pub n_contact: usize,
+    /// Output times (s).
+    pub times: Vec<f64>,
+    /// States, one row of `layout.dim()` per time.
+    pub states: Vec<f64>,
+    /// Tendon forces (N), one row of `n_m` per time.
+    pub tensions: Vec<f64>,
+    /// Stimulation, one row of `n_m` per time.
+    pub stim: Vec<f64>,
+    /// Contact forces (N), one row of `n_contact` per time.
+    pub contact_forces: Vec<Vec3>,
+}
+
+impl Recording {
+    /// An empty recording for `ode`'s model.
+    pub fn new(ode: &MusculoskeletalOde<'_>) -> Self {
+        Recording {
+            layout: ode.layout(),
+            n_contact: ode.system().contact_points().len(),
+            ..Default::default()
+        }
+    }
+
+    /// Append one output.
+    pub fn push(&mut self, t: f64, x: &[f64], outputs: &Outputs) {
+        self.times.push(t);
+        self.states.extend_from_slice(x);
+        self.tensions.extend_from_slice(&outputs.tensions);
+        self.stim.extend_from_slice(&outputs.stim);
+        self.contact_forces.extend_from_slice(&outputs.contact_forces);
+    }
+
+    /// Number of outputs.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// State at output `i`.
+    pub fn state(&self, i: usize) -> &[f64] {
+        let d = self.layout.dim();
+        &self.states[i * d..(i + 1) * d]
+    }
+
+    /// Tendon forces at output `i`.
+    pub fn tension(&self, i: usize) -> &[f64] {
+        let m = self.layout.n_muscle;
+        &self.tensions[i * m..(i + 1) * m]
+    }
+
+    /// Contact forces at output `i`.
+    pub fn contact(&self, i: usize) -> &[Vec3] {
+        let c = self.n_contact;
+        &self.contact_forces[i * c..(i + 1) * c]
+    }
+}
