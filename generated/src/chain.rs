@@ -12,6 +12,10 @@
     non_snake_case
 )]
 
+use runtime::muscle::MuscleParams;
+
+use runtime::passive::PassiveMoment;
+
 use runtime::system::{fixed, fixed_mut, Energy, Pose, System};
 
 /// Number of coordinates (and of generalised speeds).
@@ -80,6 +84,27 @@ pub const FORCE_POINTS: [usize; N_FORCE_POINTS] = [0, 2, 4, 6];
 
 /// Total mass (kg).
 pub const TOTAL_MASS: f64 = 5.3;
+
+/// Number of muscles.
+pub const N_MUSCLES: usize = 0;
+
+/// Muscle names.
+pub const MUSCLES: [&str; N_MUSCLES] = [];
+
+/// Muscle parameters (appendix F units converted to SI: pennation in rad).
+pub const MUSCLE_PARAMS: [MuscleParams; N_MUSCLES] = [];
+
+/// Number of ground-contact points.
+pub const N_CONTACTS: usize = 0;
+
+/// Contact points, as indices into the `point_forces` argument of [`forcing`].
+pub const CONTACT_POINTS: [usize; N_CONTACTS] = [];
+
+/// Number of passive joint moments.
+pub const N_PASSIVE: usize = 0;
+
+/// Passive joint moments: (coordinate, moment law).
+pub const PASSIVE_MOMENTS: [(usize, PassiveMoment); N_PASSIVE] = [];
 
 /// Generalised mass matrix `M(q)`, row-major.
 pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 576]) {
@@ -4903,13 +4928,14 @@ pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 576]) {
     m[575] = 0.0021144000000000002;
 }
 
-/// Forcing `F(q, u, τ, f)` of `M u' = F`: gravity, velocity products, generalised
-/// forces `tau` and ground-frame forces at the force points.
+/// Forcing `F(q, u, τ, f, T)` of `M u' = F`: gravity, velocity products, generalised
+/// forces `tau`, ground-frame forces at the force points and muscle tensions.
 pub fn forcing(
     q: &[f64; N_Q],
     u: &[f64; N_Q],
     tau: &[f64; N_Q],
     point_forces: &[[f64; 3]; N_FORCE_POINTS],
+    tensions: &[f64; N_MUSCLES],
     f: &mut [f64; N_Q],
 ) {
     let q_base_rz = q[3];
@@ -7207,6 +7233,27 @@ pub fn forcing(
     f[21] = t2146;
     f[22] = t2147;
     f[23] = t2151;
+}
+
+/// Musculotendon length and lengthening speed of every muscle.
+pub fn muscle_paths(
+    q: &[f64; N_Q],
+    u: &[f64; N_Q],
+    length: &mut [f64; N_MUSCLES],
+    speed: &mut [f64; N_MUSCLES],
+) {
+}
+
+/// Moment arms `−∂L/∂q` of every muscle about every coordinate, row-major.
+pub fn moment_arms(q: &[f64; N_Q], arms: &mut [f64; 0]) {}
+
+/// Ground-frame position and velocity of every contact point.
+pub fn contact_kinematics(
+    q: &[f64; N_Q],
+    u: &[f64; N_Q],
+    positions: &mut [[f64; 3]; N_CONTACTS],
+    velocities: &mut [[f64; 3]; N_CONTACTS],
+) {
 }
 
 /// Pose of every body frame in the ground frame.
@@ -11177,8 +11224,59 @@ impl System for Chain {
             fixed(u),
             fixed(tau),
             fixed(point_forces),
+            &[0.0; N_MUSCLES],
             fixed_mut(f),
         )
+    }
+    fn forcing_with_tensions(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[[f64; 3]],
+        tensions: &[f64],
+        f: &mut [f64],
+    ) {
+        forcing(
+            fixed(q),
+            fixed(u),
+            fixed(tau),
+            fixed(point_forces),
+            fixed(tensions),
+            fixed_mut(f),
+        )
+    }
+    fn muscle_names(&self) -> &'static [&'static str] {
+        &MUSCLES
+    }
+    fn muscle_params(&self) -> &'static [MuscleParams] {
+        &MUSCLE_PARAMS
+    }
+    fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
+        muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
+    }
+    fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
+        moment_arms(fixed(q), fixed_mut(arms))
+    }
+    fn contact_points(&self) -> &'static [usize] {
+        &CONTACT_POINTS
+    }
+    fn contact_kinematics(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        positions: &mut [[f64; 3]],
+        velocities: &mut [[f64; 3]],
+    ) {
+        contact_kinematics(
+            fixed(q),
+            fixed(u),
+            fixed_mut(positions),
+            fixed_mut(velocities),
+        )
+    }
+    fn passive_moments(&self) -> &'static [(usize, PassiveMoment)] {
+        &PASSIVE_MOMENTS
     }
     fn body_poses(&self, q: &[f64], poses: &mut [Pose]) {
         body_poses(fixed(q), fixed_mut(poses))

@@ -6,6 +6,7 @@ pub mod chain;
 pub mod double_pendulum;
 pub mod free_body;
 pub mod kudo_skeleton;
+pub mod muscle_arm;
 pub mod pendulum;
 
 /// Every generated model.
@@ -15,6 +16,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &double_pendulum::DoublePendulum,
         &free_body::FreeBody,
         &kudo_skeleton::KudoSkeleton,
+        &muscle_arm::MuscleArm,
         &pendulum::Pendulum,
     ]
 }

@@ -29,7 +29,8 @@ pub struct Compiled {
 pub fn compile(source: &str, file_name: &str) -> Result<Compiled, model::Diagnostics> {
     let model = model::parse(source, file_name)?;
     let tree = model.tree();
-    let equations = kane::derive(&tree);
+    let elements = model.force_elements(&tree);
+    let equations = kane::derive_model(&tree, &elements, kane::Formulation::Composite);
     let origin = emit::Origin {
         name: model.name().to_string(),
         source_file: file_name.to_string(),

@@ -65,6 +65,22 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let velocities = section("point_velocities", &vel_roots);
     let energy = section("energy", &[eqs.kinetic_energy, eqs.potential_energy]);
     let com = section("center_of_mass", &eqs.center_of_mass);
+    let path_roots: Vec<Id> = eqs
+        .muscle_length
+        .iter()
+        .chain(&eqs.muscle_speed)
+        .copied()
+        .collect();
+    let muscle_paths = section("muscle_paths", &path_roots);
+    let arms = section("moment_arms", &eqs.moment_arms);
+    let contact_roots: Vec<Id> = eqs
+        .contact_position
+        .iter()
+        .chain(&eqs.contact_velocity)
+        .flatten()
+        .copied()
+        .collect();
+    let contacts = section("contact_kinematics", &contact_roots);
 
     let (n_bodies, n_points) = (tree.bodies.len(), tree.points.len());
     let (n_bodies_lit, n_points_lit, n_lit) = (int(n_bodies), int(n_points), int(n));
@@ -119,6 +135,81 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         let (k, p) = (&roots[0], &roots[1]);
         quote!(#(#statements)* Energy { kinetic: #k, potential: #p })
     };
+    let n_muscles = eqs.elements.muscles.len();
+    let n_contacts = eqs.elements.contacts.len();
+    let n_passive = eqs.elements.passive.len();
+    let (n_muscles_lit, n_contacts_lit, n_passive_lit) =
+        (int(n_muscles), int(n_contacts), int(n_passive));
+    let n_arms = int(n_muscles * n);
+    let muscle_names = eqs.elements.muscles.iter().map(|m| m.name.as_str());
+    let muscle_params = eqs.elements.muscles.iter().map(|m| {
+        let p = &m.params;
+        let (fmax, l_ce_opt, l_slack) = (float(p.fmax), float(p.l_ce_opt), float(p.l_slack));
+        let (pennation, ft, mass) = (
+            float(p.pennation),
+            float(p.fast_twitch_fraction),
+            float(p.mass),
+        );
+        quote!(MuscleParams {
+            fmax: #fmax,
+            l_ce_opt: #l_ce_opt,
+            l_slack: #l_slack,
+            pennation: #pennation,
+            fast_twitch_fraction: #ft,
+            mass: #mass,
+        })
+    });
+    let all_force_points = tree.force_points();
+    let contact_slots = eqs.elements.contacts.iter().map(|c| {
+        int(all_force_points
+            .iter()
+            .position(|p| p == c)
+            .unwrap_or(usize::MAX))
+    });
+    let passive = eqs.elements.passive.iter().map(|e| {
+        let m = &e.moment;
+        let c = int(e.coordinate);
+        let (joint, motion) = (m.joint, m.motion);
+        let ks = [m.k0, m.k1, m.k2, m.k3, m.k4, m.theta, m.phi, m.damping].map(float);
+        let [k0, k1, k2, k3, k4, theta, phi, damping] = ks;
+        quote!((#c, PassiveMoment {
+            joint: #joint,
+            motion: #motion,
+            k0: #k0,
+            k1: #k1,
+            k2: #k2,
+            k3: #k3,
+            k4: #k4,
+            theta: #theta,
+            phi: #phi,
+            damping: #damping,
+        }))
+    });
+    let paths_body = {
+        let StraightLine {
+            statements, roots, ..
+        } = &muscle_paths;
+        let (lengths, speeds) = roots.split_at(n_muscles);
+        let writes = (0..n_muscles).map(|m| {
+            let (l, s, i) = (&lengths[m], &speeds[m], int(m));
+            quote!(length[#i] = #l; speed[#i] = #s;)
+        });
+        quote!(#(#statements)* #(#writes)*)
+    };
+    let arms_body = assign_flat(&arms, quote!(arms));
+    let contacts_body = {
+        let StraightLine {
+            statements, roots, ..
+        } = &contacts;
+        let writes = (0..n_contacts).map(|c| {
+            let p = &roots[c * 3..c * 3 + 3];
+            let v = &roots[(n_contacts + c) * 3..(n_contacts + c) * 3 + 3];
+            let i = int(c);
+            quote!(positions[#i] = [#(#p),*]; velocities[#i] = [#(#v),*];)
+        });
+        quote!(#(#statements)* #(#writes)*)
+    };
+
     let com_body = {
         let StraightLine {
             statements, roots, ..
@@ -127,6 +218,8 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     };
 
     let tokens = quote! {
+        use runtime::muscle::MuscleParams;
+        use runtime::passive::PassiveMoment;
         use runtime::system::{fixed, fixed_mut, Energy, Pose, System};
 
         /// Number of coordinates (and of generalised speeds).
@@ -149,22 +242,62 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         pub const FORCE_POINTS: [usize; N_FORCE_POINTS] = [#(#force_points),*];
         /// Total mass (kg).
         pub const TOTAL_MASS: f64 = #total_mass;
+        /// Number of muscles.
+        pub const N_MUSCLES: usize = #n_muscles_lit;
+        /// Muscle names.
+        pub const MUSCLES: [&str; N_MUSCLES] = [#(#muscle_names),*];
+        /// Muscle parameters (appendix F units converted to SI: pennation in rad).
+        pub const MUSCLE_PARAMS: [MuscleParams; N_MUSCLES] = [#(#muscle_params),*];
+        /// Number of ground-contact points.
+        pub const N_CONTACTS: usize = #n_contacts_lit;
+        /// Contact points, as indices into the `point_forces` argument of [`forcing`].
+        pub const CONTACT_POINTS: [usize; N_CONTACTS] = [#(#contact_slots),*];
+        /// Number of passive joint moments.
+        pub const N_PASSIVE: usize = #n_passive_lit;
+        /// Passive joint moments: (coordinate, moment law).
+        pub const PASSIVE_MOMENTS: [(usize, PassiveMoment); N_PASSIVE] = [#(#passive),*];
 
         /// Generalised mass matrix `M(q)`, row-major.
         pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; #nn]) {
             #mass_body
         }
 
-        /// Forcing `F(q, u, τ, f)` of `M u' = F`: gravity, velocity products, generalised
-        /// forces `tau` and ground-frame forces at the force points.
+        /// Forcing `F(q, u, τ, f, T)` of `M u' = F`: gravity, velocity products, generalised
+        /// forces `tau`, ground-frame forces at the force points and muscle tensions.
         pub fn forcing(
             q: &[f64; N_Q],
             u: &[f64; N_Q],
             tau: &[f64; N_Q],
             point_forces: &[[f64; 3]; N_FORCE_POINTS],
+            tensions: &[f64; N_MUSCLES],
             f: &mut [f64; N_Q],
         ) {
             #forcing_body
+        }
+
+        /// Musculotendon length and lengthening speed of every muscle.
+        pub fn muscle_paths(
+            q: &[f64; N_Q],
+            u: &[f64; N_Q],
+            length: &mut [f64; N_MUSCLES],
+            speed: &mut [f64; N_MUSCLES],
+        ) {
+            #paths_body
+        }
+
+        /// Moment arms `−∂L/∂q` of every muscle about every coordinate, row-major.
+        pub fn moment_arms(q: &[f64; N_Q], arms: &mut [f64; #n_arms]) {
+            #arms_body
+        }
+
+        /// Ground-frame position and velocity of every contact point.
+        pub fn contact_kinematics(
+            q: &[f64; N_Q],
+            u: &[f64; N_Q],
+            positions: &mut [[f64; 3]; N_CONTACTS],
+            velocities: &mut [[f64; 3]; N_CONTACTS],
+        ) {
+            #contacts_body
         }
 
         /// Pose of every body frame in the ground frame.
@@ -225,7 +358,39 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
                 mass_matrix(fixed(q), fixed_mut(m))
             }
             fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[[f64; 3]], f: &mut [f64]) {
-                forcing(fixed(q), fixed(u), fixed(tau), fixed(point_forces), fixed_mut(f))
+                forcing(fixed(q), fixed(u), fixed(tau), fixed(point_forces), &[0.0; N_MUSCLES], fixed_mut(f))
+            }
+            fn forcing_with_tensions(
+                &self,
+                q: &[f64],
+                u: &[f64],
+                tau: &[f64],
+                point_forces: &[[f64; 3]],
+                tensions: &[f64],
+                f: &mut [f64],
+            ) {
+                forcing(fixed(q), fixed(u), fixed(tau), fixed(point_forces), fixed(tensions), fixed_mut(f))
+            }
+            fn muscle_names(&self) -> &'static [&'static str] {
+                &MUSCLES
+            }
+            fn muscle_params(&self) -> &'static [MuscleParams] {
+                &MUSCLE_PARAMS
+            }
+            fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
+                muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
+            }
+            fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
+                moment_arms(fixed(q), fixed_mut(arms))
+            }
+            fn contact_points(&self) -> &'static [usize] {
+                &CONTACT_POINTS
+            }
+            fn contact_kinematics(&self, q: &[f64], u: &[f64], positions: &mut [[f64; 3]], velocities: &mut [[f64; 3]]) {
+                contact_kinematics(fixed(q), fixed(u), fixed_mut(positions), fixed_mut(velocities))
+            }
+            fn passive_moments(&self) -> &'static [(usize, PassiveMoment)] {
+                &PASSIVE_MOMENTS
             }
             fn body_poses(&self, q: &[f64], poses: &mut [Pose]) {
                 body_poses(fixed(q), fixed_mut(poses))
@@ -385,6 +550,11 @@ impl InputNames {
                     format!("f_{pname}_{axis}"),
                 );
             }
+        }
+        for (m, &t) in eqs.inputs.tensions.iter().enumerate() {
+            let name = sanitize(&eqs.elements.muscles[m].name);
+            let m_lit = int(m);
+            set(t, quote!(tensions[#m_lit]), format!("tension_{name}"));
         }
         InputNames { vars }
     }

@@ -30,6 +30,8 @@ enum Op {
     Neg(Id),
     Sin(Id),
     Cos(Id),
+    Sqrt(Id),
+    InRange(Id, Id, Id),
 }
 
 fn op(graph: &Graph, id: Id) -> Option<Op> {
@@ -45,13 +47,16 @@ fn op(graph: &Graph, id: Id) -> Option<Op> {
         Node::Neg(a) => Op::Neg(a),
         Node::Sin(a) => Op::Sin(a),
         Node::Cos(a) => Op::Cos(a),
+        Node::Sqrt(a) => Op::Sqrt(a),
+        Node::InRange(x, lo, hi) => Op::InRange(x, lo, hi),
     })
 }
 
-fn operands(o: Op) -> [Option<Id>; 2] {
+fn operands(o: Op) -> [Option<Id>; 3] {
     match o {
-        Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => [Some(a), Some(b)],
-        Op::Neg(a) | Op::Sin(a) | Op::Cos(a) => [Some(a), None],
+        Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => [Some(a), Some(b), None],
+        Op::Neg(a) | Op::Sin(a) | Op::Cos(a) | Op::Sqrt(a) => [Some(a), None, None],
+        Op::InRange(x, lo, hi) => [Some(x), Some(lo), Some(hi)],
     }
 }
 
@@ -138,6 +143,14 @@ pub fn straight_line(graph: &Graph, roots: &[Id], bindings: &dyn Bindings) -> St
                     quote!(#a.sin())
                 },
             ),
+            Op::Sqrt(a) => (None, {
+                let a = get(a);
+                quote!(#a.sqrt())
+            }),
+            Op::InRange(x, lo, hi) => (None, {
+                let (x, lo, hi) = (get(x), get(lo), get(hi));
+                quote!(if #lo <= #x && #x <= #hi { 1.0 } else { 0.0 })
+            }),
             Op::Cos(a) => (
                 graph
                     .as_var(a)

@@ -72,6 +72,15 @@ impl Graph {
                 let c = self.cos(x);
                 self.mul(c, dx)
             }
+            Node::Sqrt(x) => {
+                // (√x)' = x' / (2 √x).
+                let dx = d(self, x);
+                let root = self.sqrt(x);
+                let two = self.constant(2.0);
+                let den = self.mul(two, root);
+                self.div(dx, den)
+            }
+            Node::InRange(..) => self.zero(),
             Node::Cos(x) => {
                 let dx = d(self, x);
                 let s = self.sin(x);

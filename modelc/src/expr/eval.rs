@@ -16,6 +16,11 @@ impl Graph {
                 Node::Div(a, b) => values[a.index()] / values[b.index()],
                 Node::Sin(a) => f64::sin(values[a.index()]),
                 Node::Cos(a) => f64::cos(values[a.index()]),
+                Node::Sqrt(a) => f64::sqrt(values[a.index()]),
+                Node::InRange(x, lo, hi) => {
+                    let v = values[x.index()];
+                    f64::from(values[lo.index()] <= v && v <= values[hi.index()])
+                }
             };
             values.push(value);
         }

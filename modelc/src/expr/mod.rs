@@ -58,15 +58,21 @@ pub enum Node {
     Sin(Id),
     /// Cosine.
     Cos(Id),
+    /// Square root.
+    Sqrt(Id),
+    /// `1` if `lo ≤ x ≤ hi`, else `0` (operands `x, lo, hi`; `lo`, `hi` constants). Its
+    /// derivative is taken as zero: it switches conditional muscle via points.
+    InRange(Id, Id, Id),
 }
 
 impl Node {
-    /// The operands of this node (at most two).
-    pub fn children(self) -> [Option<Id>; 2] {
+    /// The operands of this node (at most three).
+    pub fn children(self) -> [Option<Id>; 3] {
         match self {
-            Node::Const(_) | Node::Var(_) => [None, None],
-            Node::Neg(x) | Node::Sin(x) | Node::Cos(x) => [Some(x), None],
-            Node::Add(x, y) | Node::Mul(x, y) | Node::Div(x, y) => [Some(x), Some(y)],
+            Node::Const(_) | Node::Var(_) => [None, None, None],
+            Node::Neg(x) | Node::Sin(x) | Node::Cos(x) | Node::Sqrt(x) => [Some(x), None, None],
+            Node::Add(x, y) | Node::Mul(x, y) | Node::Div(x, y) => [Some(x), Some(y), None],
+            Node::InRange(x, lo, hi) => [Some(x), Some(lo), Some(hi)],
         }
     }
 }
@@ -310,6 +316,24 @@ impl Graph {
             Node::Neg(x) => self.cos(x),
             _ => self.intern(Node::Cos(a)),
         }
+    }
+
+    /// `sqrt(a)`.
+    pub fn sqrt(&mut self, a: Id) -> Id {
+        match self.as_const(a) {
+            Some(x) if x >= 0.0 => self.constant(x.sqrt()),
+            _ => self.intern(Node::Sqrt(a)),
+        }
+    }
+
+    /// `1` if `lo ≤ x ≤ hi`, else `0`.
+    pub fn in_range(&mut self, x: Id, lo: f64, hi: f64) -> Id {
+        if let Some(v) = self.as_const(x) {
+            return self.constant(if lo <= v && v <= hi { 1.0 } else { 0.0 });
+        }
+        let lo = self.constant(lo);
+        let hi = self.constant(hi);
+        self.intern(Node::InRange(x, lo, hi))
     }
 
     /// Sum of many terms, left to right.

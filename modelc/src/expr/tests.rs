@@ -17,6 +17,8 @@ enum Tree {
     Div(Box<Tree>, Box<Tree>),
     Sin(Box<Tree>),
     Cos(Box<Tree>),
+    /// `sqrt(1 + a²)`, kept away from the branch point.
+    Hypot(Box<Tree>),
 }
 
 const N_VARS: usize = 3;
@@ -38,7 +40,8 @@ fn tree() -> impl Strategy<Value = Tree> {
                 Tree::Add(Tree::Const(2.0).into(), Tree::Sin(b.into()).into()).into()
             )),
             inner.clone().prop_map(|a| Tree::Sin(a.into())),
-            inner.prop_map(|a| Tree::Cos(a.into())),
+            inner.clone().prop_map(|a| Tree::Cos(a.into())),
+            inner.prop_map(|a| Tree::Hypot(a.into())),
         ]
     })
 }
@@ -54,6 +57,7 @@ fn direct(t: &Tree, x: &[f64]) -> f64 {
         Tree::Div(a, b) => direct(a, x) / direct(b, x),
         Tree::Sin(a) => direct(a, x).sin(),
         Tree::Cos(a) => direct(a, x).cos(),
+        Tree::Hypot(a) => (1.0 + direct(a, x) * direct(a, x)).sqrt(),
     }
 }
 
@@ -88,6 +92,13 @@ fn build(g: &mut Graph, vars: &[Id], t: &Tree) -> Id {
         Tree::Cos(a) => {
             let a = build(g, vars, a);
             g.cos(a)
+        }
+        Tree::Hypot(a) => {
+            let a = build(g, vars, a);
+            let aa = g.mul(a, a);
+            let one = g.one();
+            let s = g.add(one, aa);
+            g.sqrt(s)
         }
     }
 }
@@ -199,4 +210,18 @@ fn children_precede_parents() {
             assert!(child.index() < i);
         }
     }
+}
+
+#[test]
+fn in_range_switches_and_has_zero_derivative() {
+    let mut g = Graph::new();
+    let x = g.var("x");
+    let s = g.in_range(x, -1.0, 0.5);
+    assert_eq!(g.eval(s, &[0.0]), 1.0);
+    assert_eq!(g.eval(s, &[-1.0]), 1.0);
+    assert_eq!(g.eval(s, &[0.5]), 1.0);
+    assert_eq!(g.eval(s, &[0.500001]), 0.0);
+    assert_eq!(g.eval(s, &[-1.1]), 0.0);
+    let d = g.derivative(s, Var(0));
+    assert!(g.is_zero(d));
 }

@@ -14,7 +14,7 @@
 //!   inertia `J` about the link origin, accumulated from the leaves. The momentum is carried
 //!   to each ancestor's frame like a wrench.
 
-use super::{GroupTerms, Inputs, LinkKinematics};
+use super::{AppliedForce, GroupTerms, Inputs, LinkKinematics};
 use crate::expr::{Graph, Id, Mat3, Vec3};
 use runtime::tree::{LinkJoint, Tree};
 
@@ -42,6 +42,7 @@ pub fn equations(
     inputs: &Inputs,
     links: &[LinkKinematics],
     terms: &[GroupTerms],
+    applied: &[AppliedForce],
 ) -> (Vec<Id>, Vec<Id>) {
     let n = inputs.q.len();
     let n_links = tree.links.len();
@@ -90,13 +91,12 @@ pub fn equations(
         };
     }
     // Applied point forces, brought into the link frame.
-    for (j, &p) in tree.force_points().iter().enumerate() {
-        let point = &tree.points[p];
-        let k = &links[point.link];
-        let r = g.vec3_const(point.position);
-        let f = g.mat_t_vec(&k.rotation_to_ground, inputs.point_forces[j]);
+    for a in applied {
+        let k = &links[a.link];
+        let r = g.vec3_const(a.position);
+        let f = g.mat_t_vec(&k.rotation_to_ground, a.force);
         let r_x_f = g.cross(r, f);
-        let w = &mut resultant[point.link];
+        let w = &mut resultant[a.link];
         w.force = g.vec_add(w.force, f);
         w.moment = g.vec_add(w.moment, r_x_f);
     }

@@ -30,9 +30,11 @@
 mod composite;
 mod groups;
 mod kinematics;
+mod paths;
 mod per_body;
 
 use crate::expr::{Graph, Id, Mat3, Vec3};
+use runtime::elements::ForceElements;
 use runtime::tree::Tree;
 
 pub use groups::rigid_groups;
@@ -49,6 +51,18 @@ pub struct Inputs {
     pub tau: Vec<Id>,
     /// Applied forces at the force points, ground frame.
     pub point_forces: Vec<Vec3>,
+    /// Muscle tensions (N), one per muscle.
+    pub tensions: Vec<Id>,
+}
+
+/// A force applied at a point fixed in a link: a generalised active force source.
+#[derive(Clone, Copy, Debug)]
+pub struct AppliedForce {
+    pub link: usize,
+    /// Position in the link frame.
+    pub position: [f64; 3],
+    /// Force, ground frame.
+    pub force: Vec3,
 }
 
 /// Mass properties of a rigid group, in the frame of its moving link.
@@ -124,15 +138,32 @@ pub struct Equations {
     pub center_of_mass: Vec3,
     /// Per link kinematics (kept for later stages such as muscle paths).
     pub links: Vec<LinkKinematics>,
+    /// The force elements the equations include.
+    pub elements: ForceElements,
+    /// Musculotendon length of every muscle.
+    pub muscle_length: Vec<Id>,
+    /// Lengthening speed of every muscle.
+    pub muscle_speed: Vec<Id>,
+    /// Moment arms `−∂L/∂q`, row-major `n_muscles × n_q`.
+    pub moment_arms: Vec<Id>,
+    /// Ground-frame position of every contact point.
+    pub contact_position: Vec<Vec3>,
+    /// Ground-frame velocity of every contact point.
+    pub contact_velocity: Vec<Vec3>,
 }
 
-/// Derives the equations of motion of `tree` (composite grouping).
+/// Derives the equations of motion of `tree` (composite grouping, no force elements).
 pub fn derive(tree: &Tree) -> Equations {
     derive_with(tree, Formulation::Composite)
 }
 
 /// Derives the equations of motion of `tree` with the given evaluation of Kane's sums.
 pub fn derive_with(tree: &Tree, formulation: Formulation) -> Equations {
+    derive_model(tree, &ForceElements::default(), formulation)
+}
+
+/// Derives the equations of motion of `tree` with its muscles, contacts and passive moments.
+pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulation) -> Equations {
     let mut g = Graph::new();
     let n = tree.n_q();
     let q: Vec<Id> = (0..n).map(|k| g.var(format!("q{k}"))).collect();
@@ -141,11 +172,15 @@ pub fn derive_with(tree: &Tree, formulation: Formulation) -> Equations {
     let point_forces: Vec<Vec3> = (0..tree.force_points().len())
         .map(|j| [0, 1, 2].map(|c| g.var(format!("f{j}_{c}"))))
         .collect();
+    let tensions: Vec<Id> = (0..elements.muscles.len())
+        .map(|m| g.var(format!("tension{m}")))
+        .collect();
     let inputs = Inputs {
         q,
         u,
         tau,
         point_forces,
+        tensions,
     };
 
     let links = kinematics::links(&mut g, tree, &inputs);
@@ -155,10 +190,42 @@ pub fn derive_with(tree: &Tree, formulation: Formulation) -> Equations {
         .map(|group| group_terms(&mut g, group, &links))
         .collect();
 
+    // Applied forces: the force points' inputs, then the muscles' pull on their path points.
+    let mut applied: Vec<AppliedForce> = tree
+        .force_points()
+        .iter()
+        .zip(&inputs.point_forces)
+        .map(|(&p, &force)| AppliedForce {
+            link: tree.points[p].link,
+            position: tree.points[p].position,
+            force,
+        })
+        .collect();
+    let muscles = paths::muscles(&mut g, elements, &links, &inputs);
+    applied.extend(muscles.applied.iter().copied());
+
     let (mass_matrix, forcing) = match formulation {
-        Formulation::PerBody => per_body::equations(&mut g, tree, &inputs, &links, &terms),
-        Formulation::Composite => composite::equations(&mut g, tree, &inputs, &links, &terms),
+        Formulation::PerBody => per_body::equations(&mut g, &inputs, &links, &terms, &applied),
+        Formulation::Composite => {
+            composite::equations(&mut g, tree, &inputs, &links, &terms, &applied)
+        }
     };
+    let u_vars: Vec<crate::expr::Var> = inputs.u.iter().filter_map(|&id| g.as_var(id)).collect();
+    let mut moment_arms = Vec::with_capacity(muscles.speed.len() * n);
+    for &speed in &muscles.speed {
+        for &uv in &u_vars {
+            let d = g.derivative(speed, uv);
+            moment_arms.push(g.neg(d));
+        }
+    }
+    let mut contact_position = Vec::new();
+    let mut contact_velocity = Vec::new();
+    for &c in &elements.contacts {
+        let point = &tree.points[c];
+        let (p, v) = paths::point_motion(&mut g, &links[point.link], point.position);
+        contact_position.push(p);
+        contact_velocity.push(v);
+    }
 
     // Energies and centre of mass.
     let half = g.constant(0.5);
@@ -197,13 +264,9 @@ pub fn derive_with(tree: &Tree, formulation: Formulation) -> Equations {
     let mut point_position = Vec::new();
     let mut point_velocity = Vec::new();
     for point in &tree.points {
-        let k = &links[point.link];
-        let r = g.vec3_const(point.position);
-        let rr = g.mat_vec(&k.rotation_to_ground, r);
-        point_position.push(g.vec_add(k.origin, rr));
-        let w_x_r = g.cross(k.omega, r);
-        let v_local = g.vec_add(k.velocity, w_x_r);
-        point_velocity.push(g.mat_vec(&k.rotation_to_ground, v_local));
+        let (p, v) = paths::point_motion(&mut g, &links[point.link], point.position);
+        point_position.push(p);
+        point_velocity.push(v);
     }
 
     Equations {
@@ -221,6 +284,12 @@ pub fn derive_with(tree: &Tree, formulation: Formulation) -> Equations {
         potential_energy: potential,
         center_of_mass,
         links,
+        elements: elements.clone(),
+        muscle_length: muscles.length,
+        muscle_speed: muscles.speed,
+        moment_arms,
+        contact_position,
+        contact_velocity,
     }
 }
 

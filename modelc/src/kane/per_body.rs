@@ -2,17 +2,16 @@
 //! differentiation: `M_kl = Σ_b m_b ∂v_b/∂u_k · ∂v_b/∂u_l + ∂ω_b/∂u_k · I_b ∂ω_b/∂u_l`,
 //! `F_k = τ_k + Σ_b (∂v_b/∂u_k · R_b + ∂ω_b/∂u_k · T_b) + Σ_p ∂v_p/∂u_k · f_p`.
 
-use super::{GroupTerms, Inputs, LinkKinematics};
+use super::{AppliedForce, GroupTerms, Inputs, LinkKinematics};
 use crate::expr::{Graph, Id, Var, Vec3};
-use runtime::tree::Tree;
 
 /// Mass matrix (row-major) and forcing.
 pub fn equations(
     g: &mut Graph,
-    tree: &Tree,
     inputs: &Inputs,
     links: &[LinkKinematics],
     terms: &[GroupTerms],
+    applied: &[AppliedForce],
 ) -> (Vec<Id>, Vec<Id>) {
     let n = inputs.q.len();
     let u_vars: Vec<Var> = inputs
@@ -66,13 +65,12 @@ pub fn equations(
         forcing.push(acc);
     }
     // Applied point forces: ∂v_p/∂u_k · f_p, with the force brought into the link frame.
-    for (j, &p) in tree.force_points().iter().enumerate() {
-        let point = &tree.points[p];
-        let k = &links[point.link];
-        let r = g.vec3_const(point.position);
+    for a in applied {
+        let k = &links[a.link];
+        let r = g.vec3_const(a.position);
         let w_x_r = g.cross(k.omega, r);
         let v_p = g.vec_add(k.velocity, w_x_r);
-        let f_local = g.mat_t_vec(&k.rotation_to_ground, inputs.point_forces[j]);
+        let f_local = g.mat_t_vec(&k.rotation_to_ground, a.force);
         for (c, &uv) in u_vars.iter().enumerate() {
             let dv = v_p.map(|x| g.derivative(x, uv));
             let work = g.dot(dv, f_local);

@@ -14,6 +14,7 @@
 //! one field in [`Model`] and, if it reaches the tree, a few lines in [`lower`].
 
 pub mod diagnostics;
+pub mod force_elements;
 mod linalg;
 pub mod lower;
 mod syntax;
@@ -61,6 +62,12 @@ pub struct Model {
     pub joints: Vec<Joint>,
     /// Named points in declaration order.
     pub points: Vec<Point>,
+    /// Muscles in declaration order (`[[muscles]]`).
+    pub muscles: Vec<force_elements::Muscle>,
+    /// Ground-contact points: indices into `points` (`[[contacts]]`).
+    pub contacts: Vec<usize>,
+    /// Passive joint moments (`[[passive_moments]]`).
+    pub passive_moments: Vec<force_elements::Passive>,
 }
 
 impl Model {
@@ -95,6 +102,66 @@ impl Model {
     /// The kinematic tree of single-axis links (see [`lower`]).
     pub fn tree(&self) -> runtime::tree::Tree {
         lower::lower(self)
+    }
+
+    /// The muscles, contacts and passive moments as plain numbers on the links of `tree`
+    /// (which must be this model's [`Model::tree`]). Angles become radians.
+    pub fn force_elements(&self, tree: &runtime::tree::Tree) -> runtime::elements::ForceElements {
+        use runtime::elements::{ActiveRange, ForceElements, MusclePath, PassiveElement};
+        let coordinates = self.coordinate_names();
+        let muscles = self
+            .muscles
+            .iter()
+            .map(|m| MusclePath {
+                name: m.name.clone(),
+                params: runtime::muscle::MuscleParams {
+                    fmax: m.fmax,
+                    l_ce_opt: m.optimal_fiber_length,
+                    l_slack: m.tendon_slack_length,
+                    pennation: m.pennation_deg.to_radians(),
+                    fast_twitch_fraction: m.fast_twitch,
+                    mass: m.mass,
+                },
+                points: m
+                    .path
+                    .iter()
+                    .map(|p| runtime::elements::PathPoint {
+                        link: tree.bodies[p.body].link,
+                        position: p.position,
+                        active_when: p.active_when.map(|(coordinate, [lo, hi])| ActiveRange {
+                            coordinate,
+                            min: lo.to_radians(),
+                            max: hi.to_radians(),
+                        }),
+                    })
+                    .collect(),
+            })
+            .collect();
+        let passive = self
+            .passive_moments
+            .iter()
+            .map(|p| PassiveElement {
+                coordinate: p.coordinate,
+                moment: runtime::passive::PassiveMoment {
+                    joint: "",
+                    motion: "",
+                    k0: p.k0,
+                    k1: p.k1,
+                    k2: p.k2,
+                    k3: p.k3,
+                    k4: p.k4,
+                    theta: p.theta,
+                    phi: p.phi,
+                    damping: p.damping,
+                },
+            })
+            .collect();
+        let _ = coordinates;
+        ForceElements {
+            muscles,
+            contacts: self.contacts.clone(),
+            passive,
+        }
     }
 }
 

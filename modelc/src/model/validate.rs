@@ -60,6 +60,9 @@ pub struct Decls {
     pub bodies: Vec<BodyDecl>,
     pub joints: Vec<JointDecl>,
     pub points: Vec<PointDecl>,
+    pub muscles: Vec<super::force_elements::MuscleDecl>,
+    pub contacts: Vec<super::force_elements::ContactDecl>,
+    pub passive: Vec<super::force_elements::PassiveDecl>,
 }
 
 /// The `[model]` table.
@@ -118,6 +121,21 @@ struct Section {
 /// The top-level tables, in the order the reference documents them. A new table (muscles,
 /// contacts, passive moments) is one more entry here.
 const SECTIONS: &[Section] = &[
+    Section {
+        key: "muscles",
+        shape: Shape::ArrayOfTables,
+        decode: super::force_elements::decode_muscle,
+    },
+    Section {
+        key: "contacts",
+        shape: Shape::ArrayOfTables,
+        decode: super::force_elements::decode_contact,
+    },
+    Section {
+        key: "passive_moments",
+        shape: Shape::ArrayOfTables,
+        decode: super::force_elements::decode_passive,
+    },
     Section {
         key: "model",
         shape: Shape::Table,
@@ -819,7 +837,7 @@ fn decode_point(table: &Table, span: Span, index: usize, decls: &mut Decls, repo
 // Checking.
 
 /// A name table: first definition of each name, in declaration order.
-struct Names<'a> {
+pub(super) struct Names<'a> {
     /// What the names are, for messages ("body").
     what: &'static str,
     order: Vec<&'a str>,
@@ -853,12 +871,12 @@ impl<'a> Names<'a> {
         }
     }
 
-    fn get(&self, name: &str) -> Option<usize> {
+    pub(super) fn get(&self, name: &str) -> Option<usize> {
         self.index.get(name).map(|&(item, _)| item)
     }
 
     /// "(did you mean `x`? bodies: `a`, `b`)" for an unknown `name`.
-    fn hint(&self, name: &str, plural: &str) -> String {
+    pub(super) fn hint(&self, name: &str, plural: &str) -> String {
         format!(
             "{}{plural}: {}",
             did_you_mean(name, self.order.iter().copied()),
@@ -1128,10 +1146,25 @@ fn check(decls: &Decls, lines: &LineIndex, report: &mut Report, file: &str) -> O
         point_bodies.push(body);
     }
 
+    let coordinate_names: Vec<&str> = decls
+        .joints
+        .iter()
+        .flat_map(|j| j.coordinates.iter().map(|c| c.text.as_str()))
+        .collect();
+    let point_force: Vec<Option<bool>> = decls.points.iter().map(|p| p.force).collect();
+    let elements = super::force_elements::resolve(
+        decls,
+        &bodies,
+        &coordinate_names,
+        &points,
+        &point_force,
+        report,
+    );
+
     if !report.is_empty() {
         return None;
     }
-    build(decls, &parents, &children, &point_bodies, file)
+    build(decls, &parents, &children, &point_bodies, elements?, file)
 }
 
 /// Assembles the model from complete declarations (no error was reported).
@@ -1140,6 +1173,7 @@ fn build(
     parents: &[Option<Parent>],
     children: &[Option<usize>],
     point_bodies: &[Option<usize>],
+    elements: super::force_elements::Resolved,
     file: &str,
 ) -> Option<Model> {
     let model = decls.model.as_ref()?;
@@ -1192,6 +1226,9 @@ fn build(
         bodies,
         joints,
         points,
+        muscles: elements.muscles,
+        contacts: elements.contacts,
+        passive_moments: elements.passive,
     })
 }
 

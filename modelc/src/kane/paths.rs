@@ -1,0 +1,103 @@
+//! Muscle path kinematics: musculotendon length and lengthening speed along an ordered path of
+//! body-fixed points with conditional via points, and the forces a tension exerts on them.
+//!
+//! Each point `i` has an activity `s_i` (1, or for a conditional via point 1 while its
+//! coordinate is inside the range, else 0). The path's segments are the pairs `(i, j)` whose
+//! points between are all conditional; a pair's weight `w_ij = s_i s_j Π_{i<k<j} (1 − s_k)`
+//! is 1 exactly when `i` and `j` are consecutive active points, else 0. Then
+//! `L = Σ w_ij |p_j − p_i|`, `L̇ = Σ w_ij e_ij · (v_j − v_i)` with `e_ij` the unit vector from
+//! `i` to `j`, and a tension `T` pulls point `i` by `T w_ij e_ij` and point `j` by
+//! `−T w_ij e_ij`. Pairs with an unconditional point between them have weight 0 by constant
+//! folding, so only the possible segments are generated.
+
+use super::{AppliedForce, Inputs, LinkKinematics};
+use crate::expr::{Graph, Id, Vec3};
+use runtime::elements::ForceElements;
+
+/// Path lengths, speeds and the tension forces on the path points.
+pub struct MusclePaths {
+    pub length: Vec<Id>,
+    pub speed: Vec<Id>,
+    pub applied: Vec<AppliedForce>,
+}
+
+/// Ground-frame position and velocity of a point fixed in a link.
+pub fn point_motion(g: &mut Graph, link: &LinkKinematics, position: [f64; 3]) -> (Vec3, Vec3) {
+    let r = g.vec3_const(position);
+    let rr = g.mat_vec(&link.rotation_to_ground, r);
+    let p = g.vec_add(link.origin, rr);
+    let w_x_r = g.cross(link.omega, r);
+    let v_local = g.vec_add(link.velocity, w_x_r);
+    let v = g.mat_vec(&link.rotation_to_ground, v_local);
+    (p, v)
+}
+
+/// Kinematics of every muscle path of `elements`.
+pub fn muscles(
+    g: &mut Graph,
+    elements: &ForceElements,
+    links: &[LinkKinematics],
+    inputs: &Inputs,
+) -> MusclePaths {
+    let mut out = MusclePaths {
+        length: Vec::new(),
+        speed: Vec::new(),
+        applied: Vec::new(),
+    };
+    for (m, muscle) in elements.muscles.iter().enumerate() {
+        let tension = inputs.tensions[m];
+        let points: Vec<(Vec3, Vec3)> = muscle
+            .points
+            .iter()
+            .map(|p| point_motion(g, &links[p.link], p.position))
+            .collect();
+        let activity: Vec<Id> = muscle
+            .points
+            .iter()
+            .map(|p| match p.active_when {
+                Some(range) => g.in_range(inputs.q[range.coordinate], range.min, range.max),
+                None => g.one(),
+            })
+            .collect();
+        let mut forces: Vec<Vec3> = vec![[g.zero(); 3]; points.len()];
+        let mut length = g.zero();
+        let mut speed = g.zero();
+        for i in 0..points.len() {
+            for j in i + 1..points.len() {
+                let mut w = g.mul(activity[i], activity[j]);
+                for s in &activity[i + 1..j] {
+                    let one = g.one();
+                    let off = g.sub(one, *s);
+                    w = g.mul(w, off);
+                }
+                if g.is_zero(w) {
+                    continue;
+                }
+                let d = g.vec_sub(points[j].0, points[i].0);
+                let dd = g.dot(d, d);
+                let l = g.sqrt(dd);
+                let e = d.map(|c| g.div(c, l));
+                let wl = g.mul(w, l);
+                length = g.add(length, wl);
+                let dv = g.vec_sub(points[j].1, points[i].1);
+                let rate = g.dot(e, dv);
+                let wrate = g.mul(w, rate);
+                speed = g.add(speed, wrate);
+                let tw = g.mul(tension, w);
+                let pull = g.vec_scale(tw, e);
+                forces[i] = g.vec_add(forces[i], pull);
+                forces[j] = g.vec_sub(forces[j], pull);
+            }
+        }
+        for (p, force) in muscle.points.iter().zip(forces) {
+            out.applied.push(AppliedForce {
+                link: p.link,
+                position: p.position,
+                force,
+            });
+        }
+        out.length.push(length);
+        out.speed.push(speed);
+    }
+    out
+}
