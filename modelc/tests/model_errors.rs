@@ -135,13 +135,13 @@ fn missing_required_key_points_at_the_table_header() {
 
 #[test]
 fn unknown_top_level_table_is_an_error() {
-    let source = format!("{VALID}\n[[muscles]]\nname = \"x\"\n");
+    let source = format!("{VALID}\n[[ligaments]]\nname = \"x\"\n");
     assert_single(
         &source,
         31,
         3,
         &[
-            "unknown top-level table `muscles`",
+            "unknown top-level table `ligaments`",
             "`model`, `bodies`, `joints`, `points`",
         ],
     );

@@ -122,21 +122,6 @@ struct Section {
 /// contacts, passive moments) is one more entry here.
 const SECTIONS: &[Section] = &[
     Section {
-        key: "muscles",
-        shape: Shape::ArrayOfTables,
-        decode: super::force_elements::decode_muscle,
-    },
-    Section {
-        key: "contacts",
-        shape: Shape::ArrayOfTables,
-        decode: super::force_elements::decode_contact,
-    },
-    Section {
-        key: "passive_moments",
-        shape: Shape::ArrayOfTables,
-        decode: super::force_elements::decode_passive,
-    },
-    Section {
         key: "model",
         shape: Shape::Table,
         decode: decode_model,
@@ -155,6 +140,21 @@ const SECTIONS: &[Section] = &[
         key: "points",
         shape: Shape::ArrayOfTables,
         decode: decode_point,
+    },
+    Section {
+        key: "muscles",
+        shape: Shape::ArrayOfTables,
+        decode: super::force_elements::decode_muscle,
+    },
+    Section {
+        key: "contacts",
+        shape: Shape::ArrayOfTables,
+        decode: super::force_elements::decode_contact,
+    },
+    Section {
+        key: "passive_moments",
+        shape: Shape::ArrayOfTables,
+        decode: super::force_elements::decode_passive,
     },
 ];
 
