@@ -244,3 +244,125 @@ mod tests {
         assert!((s - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
     }
 }
+
+/// Deformation measures of a sparse set of named trunk markers (real marker sets without a
+/// grid): the CV of every pairwise distance, the SD of the normal angles of every triangle
+/// (pelvic frame, as for the grid), and per frame the RMS residual of a rigid (Kabsch) fit
+/// of the set to its first-frame shape.
+#[derive(Debug, Clone)]
+pub struct MarkerSetDeformation {
+    /// `(marker a, marker b, CV %)`, averaged over cycles.
+    pub pairs: Vec<(String, String, f64)>,
+    /// `([a, b, c], [transverse, sagittal, frontal] SD rad)`, averaged over cycles.
+    pub triangles: Vec<([String; 3], [f64; 3])>,
+    /// RMS distance (m) between the markers and the best rigid motion of their first-frame
+    /// shape, per frame (`NaN` where a marker is missing).
+    pub rigid_rms: Vec<f64>,
+    /// Cycles averaged.
+    pub n_cycle: usize,
+}
+
+/// Computes [`MarkerSetDeformation`] for the markers `names` over `cycles`.
+pub fn marker_set_deformation(
+    data: &MarkerData,
+    names: &[String],
+    cycles: &[(usize, usize)],
+) -> Result<MarkerSetDeformation, MarkerError> {
+    let idx = data.require(names)?;
+    let (r_asis, l_asis, posterior) = pelvis_indices(data)?;
+    let n = idx.len();
+    let valid: Vec<(usize, usize)> = cycles
+        .iter()
+        .cloned()
+        .filter(|(a, b)| b > a && *b <= data.n_frame())
+        .collect();
+    let mut pairs = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            let mut cv = 0.0;
+            for &(s, e) in &valid {
+                let d: Vec<f64> = (s..e)
+                    .map(|f| (data.position(f, idx[i]) - data.position(f, idx[j])).norm())
+                    .collect();
+                let (m, sd) = mean_sd(&d);
+                cv += 100.0 * sd / m;
+            }
+            pairs.push((
+                names[i].clone(),
+                names[j].clone(),
+                cv / valid.len().max(1) as f64,
+            ));
+        }
+    }
+    let mut triangles = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            for k in j + 1..n {
+                let mut sd = [0.0; 3];
+                for &(s, e) in &valid {
+                    let mut angles = [Vec::new(), Vec::new(), Vec::new()];
+                    let mut sign = 0.0;
+                    for f in s..e {
+                        let post = posterior
+                            .iter()
+                            .map(|&p| data.position(f, p))
+                            .sum::<Vector3<f64>>()
+                            / posterior.len() as f64;
+                        let frame =
+                            pelvic_frame(data.position(f, r_asis), data.position(f, l_asis), post);
+                        let (a, b, c) = (
+                            data.position(f, idx[i]),
+                            data.position(f, idx[j]),
+                            data.position(f, idx[k]),
+                        );
+                        let normal = (b - a).cross(&(c - a));
+                        let local = frame.transpose() * normal.normalize();
+                        if !local.iter().all(|v| v.is_finite()) {
+                            continue;
+                        }
+                        if sign == 0.0 {
+                            sign = if local.x > 0.0 { -1.0 } else { 1.0 };
+                        }
+                        let l = local * sign;
+                        angles[0].push(l.y.atan2(l.x));
+                        angles[1].push(l.z.atan2(l.x));
+                        angles[2].push(l.z.atan2(l.y));
+                    }
+                    for p in 0..3 {
+                        sd[p] += mean_sd(&unwrap(&angles[p])).1;
+                    }
+                }
+                for v in sd.iter_mut() {
+                    *v /= valid.len().max(1) as f64;
+                }
+                triangles.push(([names[i].clone(), names[j].clone(), names[k].clone()], sd));
+            }
+        }
+    }
+    let first: Vec<Vector3<f64>> = idx.iter().map(|&m| data.position(0, m)).collect();
+    let rigid_rms = (0..data.n_frame())
+        .map(|f| {
+            let now: Vec<Vector3<f64>> = idx.iter().map(|&m| data.position(f, m)).collect();
+            if now
+                .iter()
+                .chain(&first)
+                .any(|p| !p.iter().all(|v| v.is_finite()))
+            {
+                return f64::NAN;
+            }
+            let (r, t) = crate::lrb::fit::kabsch(&first, &now);
+            let ss: f64 = first
+                .iter()
+                .zip(&now)
+                .map(|(a, b)| (r * a + t - b).norm_squared())
+                .sum();
+            (ss / n as f64).sqrt()
+        })
+        .collect();
+    Ok(MarkerSetDeformation {
+        pairs,
+        triangles,
+        rigid_rms,
+        n_cycle: valid.len(),
+    })
+}

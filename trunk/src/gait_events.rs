@@ -1,7 +1,8 @@
 //! Gait events from foot markers and time normalisation.
 //!
 //! Heel strike follows the foot-velocity algorithm of O'Connor et al. (2007): the midfoot
-//! marker's vertical velocity (central differences) has, after each mid-swing (a peak of the
+//! marker's vertical velocity (central differences of the trajectory low-passed at 8 Hz with
+//! a zero-lag Butterworth filter, the thesis's cutoff) has, after each mid-swing (a peak of the
 //! foot's forward speed), a trough as the foot drops onto the ground; the first trough
 //! within `search_window` after mid-swing marks the contact. Toe-off is the last peak of the
 //! vertical velocity before mid-swing (the foot lifting off).
@@ -27,6 +28,9 @@ pub struct EventOptions {
     pub search_window: f64,
     /// Shortest time between two mid-swings (s).
     pub min_stride_part: f64,
+    /// Cutoff (Hz) of the zero-lag Butterworth low-pass applied to the trajectory before
+    /// differentiation; 0 disables it.
+    pub filter_cutoff: f64,
 }
 
 impl Default for EventOptions {
@@ -36,6 +40,7 @@ impl Default for EventOptions {
             onset_fraction: 0.7,
             search_window: 0.35,
             min_stride_part: 0.4,
+            filter_cutoff: 8.0,
         }
     }
 }
@@ -94,6 +99,22 @@ pub fn detect_from_trajectory(
     options: &EventOptions,
 ) -> FootEvents {
     let up = options.up_axis.min(2);
+    let filtered: Vec<Vector3<f64>> = if options.filter_cutoff > 0.0 {
+        let axis = |d: usize| {
+            crate::filter::low_pass(
+                &midfoot.iter().map(|p| p[d]).collect::<Vec<_>>(),
+                rate,
+                options.filter_cutoff,
+            )
+        };
+        let (x, y, z) = (axis(0), axis(1), axis(2));
+        (0..midfoot.len())
+            .map(|i| Vector3::new(x[i], y[i], z[i]))
+            .collect()
+    } else {
+        midfoot.to_vec()
+    };
+    let midfoot = &filtered[..];
     let vertical: Vec<f64> = midfoot.iter().map(|p| p[up]).collect();
     let v_up = derivative(&vertical, rate);
     // Forward speed: the horizontal velocity projected on its main direction, with the sign

@@ -15,10 +15,14 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod aicc;
+pub mod cli;
 pub mod deformation;
+pub mod filter;
 pub mod gait_events;
 pub mod layout;
 pub mod lrb;
 pub mod markers;
+pub mod plots;
 pub mod stats;
+pub mod study;
 pub mod synth;

@@ -495,3 +495,40 @@ pub fn grid_frames(
         .map(|f| indices.iter().map(|&i| data.position(f, i)).collect())
         .collect())
 }
+
+/// A static standing trial: the neutral posture (grid, pelvis, feet flat) held for
+/// `config.n_frame` frames, with the configured noise. Its mean grid is a near noise-free
+/// template for fitting the walking trial generated with the same settings.
+pub fn generate_static(config: &SynthConfig) -> MarkerData {
+    let template = neutral_grid();
+    let mut names = fitting_grid_names();
+    names.extend(EXTRA_NAMES.iter().map(|s| s.to_string()));
+    let mut frame: Vec<Vector3<f64>> = template.clone();
+    frame.extend(pelvis_neutral());
+    for z in [0.09, -0.09] {
+        for (dx, dy) in [(0.0, 0.0), (0.09, 0.04), (0.2, -0.01)] {
+            frame.push(Vector3::new(0.25 + dx, 0.03 + dy, z));
+        }
+    }
+    let n_marker = names.len();
+    let times: Vec<f64> = (0..config.n_frame)
+        .map(|f| f as f64 / config.rate)
+        .collect();
+    let mut positions = Vec::with_capacity(config.n_frame * n_marker);
+    for _ in 0..config.n_frame {
+        positions.extend_from_slice(&frame);
+    }
+    // A different stream from the walking trial's noise.
+    let noise_config = SynthConfig {
+        seed: config.seed ^ 0x5eed_57a7,
+        ..config.clone()
+    };
+    add_noise(&noise_config, &times, n_marker, &mut positions);
+    MarkerData {
+        names,
+        rate: config.rate,
+        times,
+        positions,
+        source: "synthetic static trial".into(),
+    }
+}
