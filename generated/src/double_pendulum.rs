@@ -3,7 +3,7 @@
 //! Planar double pendulum about z: l1 = 1.0 m, m1 = 1.0 kg; l2 = 0.8 m, m2 = 0.6 kg
 //!
 //! 2 coordinates, 2 bodies, 2 points (0 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 147 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 198 operations in all.
 #![allow(
     clippy::all,
     clippy::pedantic,
@@ -137,6 +137,74 @@ pub fn forcing(
     f[1] = t28;
 }
 
+/// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
+/// and the tree-sparse `LᵀDL` solve, unrolled. A mass matrix that is not positive
+/// definite (a singular configuration) shows as non-finite accelerations.
+pub fn accelerations(
+    q: &[f64; N_Q],
+    u: &[f64; N_Q],
+    tau: &[f64; N_Q],
+    point_forces: &[[f64; 3]; N_FORCE_POINTS],
+    tensions: &[f64; N_MUSCLES],
+    udot: &mut [f64; N_Q],
+) {
+    let q_theta1 = q[0];
+    let q_theta2 = q[1];
+    let u_theta1 = u[0];
+    let u_theta2 = u[1];
+    let tau_theta1 = tau[0];
+    let tau_theta2 = tau[1];
+    let cos_q_theta1 = q_theta1.cos();
+    let sin_q_theta1 = q_theta1.sin();
+    let t1 = sin_q_theta1 * 9.81;
+    let t2 = cos_q_theta1 * 9.81;
+    let cos_q_theta2 = q_theta2.cos();
+    let sin_q_theta2 = q_theta2.sin();
+    let t3 = u_theta1 * u_theta1;
+    let t4 = sin_q_theta2 * t3;
+    let t5 = cos_q_theta2 * t3;
+    let t6 = u_theta1 + u_theta2;
+    let t7 = t1 * cos_q_theta2;
+    let t8 = t2 * sin_q_theta2;
+    let t9 = t7 + t8;
+    let t10 = t1 * sin_q_theta2;
+    let t11 = t2 * cos_q_theta2;
+    let t12 = t10 - t11;
+    let t13 = t6 * 0.4;
+    let t14 = t6 * t13;
+    let t15 = t5 + t14;
+    let t16 = t4 + t9;
+    let t17 = t12 - t15;
+    let t18 = 0.6 * t16;
+    let t19 = 0.6 * t17;
+    let t20 = sin_q_theta1 * 4.905;
+    let t21 = t16 * 0.24;
+    let t22 = cos_q_theta2 * 0.24;
+    let t23 = cos_q_theta2 * 0.48;
+    let t24 = 0.6 + t23;
+    let t25 = 0.128 + t24;
+    let t26 = 0.3333333333333333 + t25;
+    let t27 = cos_q_theta2 * t18;
+    let t28 = sin_q_theta2 * t19;
+    let t29 = t27 + t28;
+    let t30 = t21 + t29;
+    let t31 = t20 + t30;
+    let t32 = tau_theta1 - t31;
+    let t33 = tau_theta2 - t21;
+    let t34 = 0.128 + t22;
+    let t35 = t34 / 0.128;
+    let t36 = t34 * t35;
+    let t37 = t26 - t36;
+    let t38 = t33 * t35;
+    let t39 = t32 - t38;
+    let t40 = t39 / t37;
+    let t41 = t33 / 0.128;
+    let t42 = t35 * t40;
+    let t43 = t41 - t42;
+    udot[0] = t40;
+    udot[1] = t43;
+}
+
 /// Musculotendon length and lengthening speed of every muscle.
 pub fn muscle_paths(
     q: &[f64; N_Q],
@@ -145,9 +213,6 @@ pub fn muscle_paths(
     speed: &mut [f64; N_MUSCLES],
 ) {
 }
-
-/// Moment arms `−∂L/∂q` of every muscle about every coordinate, row-major.
-pub fn moment_arms(q: &[f64; N_Q], arms: &mut [f64; 0]) {}
 
 /// Ground-frame position and velocity of every contact point.
 pub fn contact_kinematics(
@@ -234,16 +299,20 @@ pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_P
     let t9 = t7 + t8;
     let t10 = u_theta1 * cos_q_theta1;
     let t11 = u_theta1 * sin_q_theta1;
-    let t12 = t3 * 0.8;
-    let t13 = t1 + t12;
-    let t14 = t6 * t13;
+    let t12 = t9 * 0.8;
+    let t13 = t6 * 0.8;
+    let t14 = t1 * t6;
     let t15 = t2 * t9;
     let t16 = t14 + t15;
-    let t17 = t9 * t13;
+    let t17 = t1 * t9;
     let t18 = t2 * t6;
     let t19 = t17 - t18;
+    let t20 = t3 * t13;
+    let t21 = t3 * t12;
+    let t22 = t16 + t20;
+    let t23 = t19 + t21;
     out[0] = [t10, t11, 0.0];
-    out[1] = [t16, t19, 0.0];
+    out[1] = [t22, t23, 0.0];
 }
 
 /// Kinetic and potential energy.
@@ -381,6 +450,24 @@ impl System for DoublePendulum {
             fixed_mut(f),
         )
     }
+    fn accelerations(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[[f64; 3]],
+        tensions: &[f64],
+        udot: &mut [f64],
+    ) {
+        accelerations(
+            fixed(q),
+            fixed(u),
+            fixed(tau),
+            fixed(point_forces),
+            fixed(tensions),
+            fixed_mut(udot),
+        )
+    }
     fn muscle_names(&self) -> &'static [&'static str] {
         &MUSCLES
     }
@@ -389,9 +476,6 @@ impl System for DoublePendulum {
     }
     fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
         muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
-    }
-    fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
-        moment_arms(fixed(q), fixed_mut(arms))
     }
     fn contact_points(&self) -> &'static [usize] {
         &CONTACT_POINTS

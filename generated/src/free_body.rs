@@ -3,7 +3,7 @@
 //! One box-shaped body on a free joint, no gravity (momentum conservation check)
 //!
 //! 6 coordinates, 1 bodies, 1 points (0 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 442 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 806 operations in all.
 #![allow(
     clippy::all,
     clippy::pedantic,
@@ -336,6 +336,371 @@ pub fn forcing(
     f[5] = t113;
 }
 
+/// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
+/// and the tree-sparse `LᵀDL` solve, unrolled. A mass matrix that is not positive
+/// definite (a singular configuration) shows as non-finite accelerations.
+pub fn accelerations(
+    q: &[f64; N_Q],
+    u: &[f64; N_Q],
+    tau: &[f64; N_Q],
+    point_forces: &[[f64; 3]; N_FORCE_POINTS],
+    tensions: &[f64; N_MUSCLES],
+    udot: &mut [f64; N_Q],
+) {
+    let q_rz = q[3];
+    let q_rx = q[4];
+    let q_ry = q[5];
+    let u_rz = u[3];
+    let u_rx = u[4];
+    let u_ry = u[5];
+    let tau_tx = tau[0];
+    let tau_ty = tau[1];
+    let tau_tz = tau[2];
+    let tau_rz = tau[3];
+    let tau_rx = tau[4];
+    let tau_ry = tau[5];
+    let cos_q_rz = q_rz.cos();
+    let sin_q_rz = q_rz.sin();
+    let cos_q_rx = q_rx.cos();
+    let sin_q_rx = q_rx.sin();
+    let t1 = u_rz * sin_q_rx;
+    let t2 = u_rz * cos_q_rx;
+    let t3 = u_rx * t2;
+    let t4 = u_rx * t1;
+    let cos_q_ry = q_ry.cos();
+    let sin_q_ry = q_ry.sin();
+    let t5 = u_rx * cos_q_ry;
+    let t6 = t2 * sin_q_ry;
+    let t7 = t5 - t6;
+    let t8 = u_rx * sin_q_ry;
+    let t9 = t2 * cos_q_ry;
+    let t10 = t8 + t9;
+    let t11 = t4 * sin_q_ry;
+    let t12 = t4 * cos_q_ry;
+    let t13 = u_ry + t1;
+    let t14 = u_ry * t10;
+    let t15 = u_ry * t7;
+    let t16 = t11 - t14;
+    let t17 = t15 - t12;
+    let t18 = t13 * 0.01;
+    let t19 = t10 * 0.02;
+    let t20 = t18 + t19;
+    let t21 = t10 * 0.05;
+    let t22 = t7 * 0.01;
+    let t23 = t21 - t22;
+    let t24 = t7 * 0.02;
+    let t25 = t13 * 0.05;
+    let t26 = t24 + t25;
+    let t27 = t3 * 0.01;
+    let t28 = t17 * 0.02;
+    let t29 = t27 + t28;
+    let t30 = t17 * 0.05;
+    let t31 = t16 * 0.01;
+    let t32 = t30 - t31;
+    let t33 = t16 * 0.02;
+    let t34 = t3 * 0.05;
+    let t35 = t33 + t34;
+    let t36 = t13 * t26;
+    let t37 = t10 * t23;
+    let t38 = t36 + t37;
+    let t39 = t10 * t20;
+    let t40 = t7 * t26;
+    let t41 = t39 + t40;
+    let t42 = t7 * t23;
+    let t43 = t13 * t20;
+    let t44 = t42 - t43;
+    let t45 = t29 - t38;
+    let t46 = t32 + t41;
+    let t47 = t44 - t35;
+    let t48 = 2.0 * t45;
+    let t49 = 2.0 * t46;
+    let t50 = 2.0 * t47;
+    let t51 = t16 * 0.008333333333333333;
+    let t52 = t3 * 0.016666666666666666;
+    let t53 = t17 * 0.021666666666666667;
+    let t54 = t7 * 0.008333333333333333;
+    let t55 = t13 * 0.016666666666666666;
+    let t56 = t10 * 0.021666666666666667;
+    let t57 = t13 * t56;
+    let t58 = t10 * t55;
+    let t59 = t57 - t58;
+    let t60 = t10 * t54;
+    let t61 = t7 * t56;
+    let t62 = t60 - t61;
+    let t63 = t7 * t55;
+    let t64 = t13 * t54;
+    let t65 = t63 - t64;
+    let t66 = t51 + t59;
+    let t67 = t52 + t62;
+    let t68 = t53 + t65;
+    let t69 = t47 * 0.04;
+    let t70 = 0.02 * t46;
+    let t71 = t69 + t70;
+    let t72 = 0.02 * t45;
+    let t73 = t47 * 0.1;
+    let t74 = t73 - t72;
+    let t75 = t46 * 0.1;
+    let t76 = t45 * 0.04;
+    let t77 = t75 + t76;
+    let t78 = t71 - t66;
+    let t79 = t74 - t67;
+    let t80 = t68 + t77;
+    let t81 = cos_q_ry * 0.1;
+    let t82 = sin_q_ry * 0.02;
+    let t83 = t81 + t82;
+    let t84 = sin_q_ry * 0.1;
+    let t85 = cos_q_ry * 0.02;
+    let t86 = t85 - t84;
+    let t87 = cos_q_ry * 0.009333333333333332;
+    let t88 = sin_q_ry * 0.001;
+    let t89 = t87 - t88;
+    let t90 = cos_q_ry * 0.002;
+    let t91 = sin_q_ry * 0.0004;
+    let t92 = t90 + t91;
+    let t93 = cos_q_ry * 0.001;
+    let t94 = sin_q_ry * 0.027466666666666667;
+    let t95 = t94 - t93;
+    let t96 = sin_q_ry * 0.009333333333333332;
+    let t97 = t93 + t96;
+    let t98 = sin_q_ry * 0.002;
+    let t99 = cos_q_ry * 0.0004;
+    let t100 = t99 - t98;
+    let t101 = cos_q_ry * 0.027466666666666667;
+    let t102 = t88 + t101;
+    let t103 = cos_q_ry * t89;
+    let t104 = sin_q_ry * t95;
+    let t105 = t103 + t104;
+    let t106 = cos_q_ry * t97;
+    let t107 = sin_q_ry * t102;
+    let t108 = t107 - t106;
+    let t109 = sin_q_ry * t97;
+    let t110 = cos_q_ry * t102;
+    let t111 = t109 + t110;
+    let t112 = cos_q_ry * t48;
+    let t113 = sin_q_ry * t50;
+    let t114 = t112 + t113;
+    let t115 = sin_q_ry * t48;
+    let t116 = cos_q_ry * t50;
+    let t117 = t115 - t116;
+    let t118 = cos_q_ry * t78;
+    let t119 = sin_q_ry * t80;
+    let t120 = t118 - t119;
+    let t121 = sin_q_ry * t78;
+    let t122 = cos_q_ry * t80;
+    let t123 = t121 + t122;
+    let t124 = cos_q_rx * 0.04;
+    let t125 = sin_q_rx * t86;
+    let t126 = t124 + t125;
+    let t127 = sin_q_rx * 0.04;
+    let t128 = cos_q_rx * t86;
+    let t129 = sin_q_rx * t100;
+    let t130 = cos_q_rx * t100;
+    let t131 = sin_q_rx * t92;
+    let t132 = cos_q_rx * t108;
+    let t133 = t131 + t132;
+    let t134 = sin_q_rx * 0.021866666666666666;
+    let t135 = t130 + t134;
+    let t136 = cos_q_rx * t111;
+    let t137 = t129 + t136;
+    let t138 = sin_q_rx * t135;
+    let t139 = cos_q_rx * t137;
+    let t140 = t138 + t139;
+    let t141 = cos_q_rx * t49;
+    let t142 = sin_q_rx * t117;
+    let t143 = t141 + t142;
+    let t144 = sin_q_rx * t49;
+    let t145 = cos_q_rx * t117;
+    let t146 = t145 - t144;
+    let t147 = sin_q_rx * t79;
+    let t148 = cos_q_rx * t123;
+    let t149 = t147 - t148;
+    let t150 = cos_q_rz * t83;
+    let t151 = sin_q_rz * t126;
+    let t152 = t150 + t151;
+    let t153 = sin_q_rz * t83;
+    let t154 = cos_q_rz * t126;
+    let t155 = cos_q_rz * t114;
+    let t156 = sin_q_rz * t143;
+    let t157 = t156 - t155;
+    let t158 = sin_q_rz * t114;
+    let t159 = cos_q_rz * t143;
+    let t160 = t158 + t159;
+    let t161 = tau_tx + t157;
+    let t162 = tau_ty - t160;
+    let t163 = tau_tz + t146;
+    let t164 = tau_rz + t149;
+    let t165 = tau_rx + t120;
+    let t166 = tau_ry + t79;
+    let t167 = t154 - t153;
+    let t168 = t127 - t128;
+    let t169 = sin_q_rz * t168;
+    let t170 = cos_q_rz * t168;
+    let t171 = sin_q_rx * t83;
+    let t172 = cos_q_rx * t83;
+    let t173 = -t172;
+    let t174 = cos_q_rz * t86;
+    let t175 = sin_q_rz * t171;
+    let t176 = t174 - t175;
+    let t177 = sin_q_rz * t86;
+    let t178 = cos_q_rz * t171;
+    let t179 = t177 + t178;
+    let t180 = t92 / 0.021866666666666666;
+    let t181 = t92 * t180;
+    let t182 = t105 - t181;
+    let t183 = t135 * t180;
+    let t184 = t133 - t183;
+    let t185 = t172 * t180;
+    let t186 = t185 - t126;
+    let t187 = t179 * t180;
+    let t188 = t170 - t187;
+    let t189 = t176 * t180;
+    let t190 = t169 + t189;
+    let t191 = -t190;
+    let t192 = t135 / 0.021866666666666666;
+    let t193 = t135 * t192;
+    let t194 = t140 - t193;
+    let t195 = t172 * t192;
+    let t196 = t179 * t192;
+    let t197 = t152 - t196;
+    let t198 = t176 * t192;
+    let t199 = t167 - t198;
+    let t200 = t173 / 0.021866666666666666;
+    let t201 = t172 * t200;
+    let t202 = 2.0 + t201;
+    let t203 = t179 * t200;
+    let t204 = t176 * t200;
+    let t205 = t179 / 0.021866666666666666;
+    let t206 = t179 * t205;
+    let t207 = 2.0 - t206;
+    let t208 = t176 * t205;
+    let t209 = t176 / 0.021866666666666666;
+    let t210 = t176 * t209;
+    let t211 = 2.0 - t210;
+    let t212 = t184 / t182;
+    let t213 = t184 * t212;
+    let t214 = t194 - t213;
+    let t215 = t186 * t212;
+    let t216 = t195 - t215;
+    let t217 = t188 * t212;
+    let t218 = t197 - t217;
+    let t219 = t190 * t212;
+    let t220 = t199 + t219;
+    let t221 = t186 / t182;
+    let t222 = t186 * t221;
+    let t223 = t202 - t222;
+    let t224 = t188 * t221;
+    let t225 = t203 + t224;
+    let t226 = t190 * t221;
+    let t227 = t226 - t204;
+    let t228 = t188 / t182;
+    let t229 = t188 * t228;
+    let t230 = t207 - t229;
+    let t231 = t190 * t228;
+    let t232 = t231 - t208;
+    let t233 = t191 / t182;
+    let t234 = t190 * t233;
+    let t235 = t211 + t234;
+    let t236 = t216 / t214;
+    let t237 = t216 * t236;
+    let t238 = t223 - t237;
+    let t239 = t218 * t236;
+    let t240 = t225 + t239;
+    let t241 = -t240;
+    let t242 = t220 * t236;
+    let t243 = t227 - t242;
+    let t244 = t218 / t214;
+    let t245 = t218 * t244;
+    let t246 = t230 - t245;
+    let t247 = t220 * t244;
+    let t248 = t232 - t247;
+    let t249 = t220 / t214;
+    let t250 = t220 * t249;
+    let t251 = t235 - t250;
+    let t252 = t241 / t238;
+    let t253 = t240 * t252;
+    let t254 = t246 + t253;
+    let t255 = t243 * t252;
+    let t256 = t248 - t255;
+    let t257 = t243 / t238;
+    let t258 = t243 * t257;
+    let t259 = t251 - t258;
+    let t260 = t256 / t254;
+    let t261 = t256 * t260;
+    let t262 = t259 - t261;
+    let t263 = t166 * t180;
+    let t264 = t165 - t263;
+    let t265 = t166 * t192;
+    let t266 = t164 - t265;
+    let t267 = t166 * t200;
+    let t268 = t163 - t267;
+    let t269 = t166 * t205;
+    let t270 = t162 - t269;
+    let t271 = t166 * t209;
+    let t272 = t161 - t271;
+    let t273 = t212 * t264;
+    let t274 = t266 - t273;
+    let t275 = t221 * t264;
+    let t276 = t268 - t275;
+    let t277 = t228 * t264;
+    let t278 = t270 - t277;
+    let t279 = t233 * t264;
+    let t280 = t272 - t279;
+    let t281 = t236 * t274;
+    let t282 = t276 - t281;
+    let t283 = t244 * t274;
+    let t284 = t278 - t283;
+    let t285 = t249 * t274;
+    let t286 = t280 - t285;
+    let t287 = t252 * t282;
+    let t288 = t284 - t287;
+    let t289 = t257 * t282;
+    let t290 = t286 - t289;
+    let t291 = t260 * t288;
+    let t292 = t290 - t291;
+    let t293 = t292 / t262;
+    let t294 = t288 / t254;
+    let t295 = t282 / t238;
+    let t296 = t274 / t214;
+    let t297 = t264 / t182;
+    let t298 = t166 / 0.021866666666666666;
+    let t299 = t260 * t293;
+    let t300 = t294 - t299;
+    let t301 = t252 * t300;
+    let t302 = t295 - t301;
+    let t303 = t257 * t293;
+    let t304 = t302 - t303;
+    let t305 = t236 * t304;
+    let t306 = t296 - t305;
+    let t307 = t244 * t300;
+    let t308 = t306 - t307;
+    let t309 = t249 * t293;
+    let t310 = t308 - t309;
+    let t311 = t212 * t310;
+    let t312 = t297 - t311;
+    let t313 = t221 * t304;
+    let t314 = t312 - t313;
+    let t315 = t228 * t300;
+    let t316 = t314 - t315;
+    let t317 = t233 * t293;
+    let t318 = t316 - t317;
+    let t319 = t180 * t318;
+    let t320 = t298 - t319;
+    let t321 = t192 * t310;
+    let t322 = t320 - t321;
+    let t323 = t200 * t304;
+    let t324 = t322 - t323;
+    let t325 = t205 * t300;
+    let t326 = t324 - t325;
+    let t327 = t209 * t293;
+    let t328 = t326 - t327;
+    udot[0] = t293;
+    udot[1] = t300;
+    udot[2] = t304;
+    udot[3] = t310;
+    udot[4] = t318;
+    udot[5] = t328;
+}
+
 /// Musculotendon length and lengthening speed of every muscle.
 pub fn muscle_paths(
     q: &[f64; N_Q],
@@ -344,9 +709,6 @@ pub fn muscle_paths(
     speed: &mut [f64; N_MUSCLES],
 ) {
 }
-
-/// Moment arms `−∂L/∂q` of every muscle about every coordinate, row-major.
-pub fn moment_arms(q: &[f64; N_Q], arms: &mut [f64; 0]) {}
 
 /// Ground-frame position and velocity of every contact point.
 pub fn contact_kinematics(
@@ -512,34 +874,64 @@ pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_P
     let t43 = t41 - t42;
     let t44 = cos_q_rx * sin_q_ry;
     let t45 = cos_q_rx * cos_q_ry;
-    let t46 = t31 * 0.05;
-    let t47 = t24 * 0.1;
-    let t48 = t46 - t47;
-    let t49 = t24 * 0.15;
-    let t50 = t21 * 0.05;
-    let t51 = t49 - t50;
-    let t52 = t21 * 0.1;
-    let t53 = t31 * 0.15;
-    let t54 = t52 - t53;
-    let t55 = t27 + t48;
-    let t56 = t11 + t51;
-    let t57 = t30 + t54;
-    let t58 = t34 * t55;
-    let t59 = t15 * t56;
-    let t60 = t37 * t57;
-    let t61 = t58 - t59;
-    let t62 = t60 + t61;
-    let t63 = t40 * t55;
-    let t64 = t17 * t56;
-    let t65 = t43 * t57;
-    let t66 = t63 + t64;
-    let t67 = t65 + t66;
-    let t68 = t44 * t55;
-    let t69 = sin_q_rx * t56;
-    let t70 = t45 * t57;
-    let t71 = t69 - t68;
-    let t72 = t70 + t71;
-    out[0] = [t62, t67, t72];
+    let t46 = t34 * 0.15;
+    let t47 = t15 * 0.1;
+    let t48 = t37 * 0.05;
+    let t49 = t46 - t47;
+    let t50 = t48 + t49;
+    let t51 = t40 * 0.15;
+    let t52 = t17 * 0.1;
+    let t53 = t43 * 0.05;
+    let t54 = t51 + t52;
+    let t55 = t53 + t54;
+    let t56 = t44 * 0.15;
+    let t57 = sin_q_rx * 0.1;
+    let t58 = t45 * 0.05;
+    let t59 = t57 - t56;
+    let t60 = t58 + t59;
+    let t61 = t27 * t34;
+    let t62 = t11 * t15;
+    let t63 = t30 * t37;
+    let t64 = t61 - t62;
+    let t65 = t63 + t64;
+    let t66 = t27 * t40;
+    let t67 = t11 * t17;
+    let t68 = t30 * t43;
+    let t69 = t66 + t67;
+    let t70 = t68 + t69;
+    let t71 = t27 * t44;
+    let t72 = sin_q_rx * t11;
+    let t73 = t30 * t45;
+    let t74 = t72 - t71;
+    let t75 = t73 + t74;
+    let t76 = t21 * t34;
+    let t77 = t15 * t31;
+    let t78 = t24 * t37;
+    let t79 = t76 - t77;
+    let t80 = t78 + t79;
+    let t81 = t21 * t40;
+    let t82 = t17 * t31;
+    let t83 = t24 * t43;
+    let t84 = t81 + t82;
+    let t85 = t83 + t84;
+    let t86 = t21 * t44;
+    let t87 = sin_q_rx * t31;
+    let t88 = t24 * t45;
+    let t89 = t87 - t86;
+    let t90 = t88 + t89;
+    let t91 = t60 * t85;
+    let t92 = t55 * t90;
+    let t93 = t91 - t92;
+    let t94 = t50 * t90;
+    let t95 = t60 * t80;
+    let t96 = t94 - t95;
+    let t97 = t55 * t80;
+    let t98 = t50 * t85;
+    let t99 = t97 - t98;
+    let t100 = t65 + t93;
+    let t101 = t70 + t96;
+    let t102 = t75 + t99;
+    out[0] = [t100, t101, t102];
 }
 
 /// Kinetic and potential energy.
@@ -733,6 +1125,24 @@ impl System for FreeBody {
             fixed_mut(f),
         )
     }
+    fn accelerations(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[[f64; 3]],
+        tensions: &[f64],
+        udot: &mut [f64],
+    ) {
+        accelerations(
+            fixed(q),
+            fixed(u),
+            fixed(tau),
+            fixed(point_forces),
+            fixed(tensions),
+            fixed_mut(udot),
+        )
+    }
     fn muscle_names(&self) -> &'static [&'static str] {
         &MUSCLES
     }
@@ -741,9 +1151,6 @@ impl System for FreeBody {
     }
     fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
         muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
-    }
-    fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
-        moment_arms(fixed(q), fixed_mut(arms))
     }
     fn contact_points(&self) -> &'static [usize] {
         &CONTACT_POINTS

@@ -3,7 +3,7 @@
 //! Simple pendulum: 1 kg, centre of mass 1 m below a z-axis pivot, T0 = 2.016072 s
 //!
 //! 1 coordinates, 1 bodies, 1 points (0 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 24 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 28 operations in all.
 #![allow(
     clippy::all,
     clippy::pedantic,
@@ -92,6 +92,26 @@ pub fn forcing(
     f[0] = t2;
 }
 
+/// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
+/// and the tree-sparse `LᵀDL` solve, unrolled. A mass matrix that is not positive
+/// definite (a singular configuration) shows as non-finite accelerations.
+pub fn accelerations(
+    q: &[f64; N_Q],
+    u: &[f64; N_Q],
+    tau: &[f64; N_Q],
+    point_forces: &[[f64; 3]; N_FORCE_POINTS],
+    tensions: &[f64; N_MUSCLES],
+    udot: &mut [f64; N_Q],
+) {
+    let q_theta = q[0];
+    let tau_theta = tau[0];
+    let sin_q_theta = q_theta.sin();
+    let t1 = sin_q_theta * 9.81;
+    let t2 = tau_theta - t1;
+    let t3 = t2 / 1.01;
+    udot[0] = t3;
+}
+
 /// Musculotendon length and lengthening speed of every muscle.
 pub fn muscle_paths(
     q: &[f64; N_Q],
@@ -100,9 +120,6 @@ pub fn muscle_paths(
     speed: &mut [f64; N_MUSCLES],
 ) {
 }
-
-/// Moment arms `−∂L/∂q` of every muscle about every coordinate, row-major.
-pub fn moment_arms(q: &[f64; N_Q], arms: &mut [f64; 0]) {}
 
 /// Ground-frame position and velocity of every contact point.
 pub fn contact_kinematics(
@@ -236,6 +253,24 @@ impl System for Pendulum {
             fixed_mut(f),
         )
     }
+    fn accelerations(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[[f64; 3]],
+        tensions: &[f64],
+        udot: &mut [f64],
+    ) {
+        accelerations(
+            fixed(q),
+            fixed(u),
+            fixed(tau),
+            fixed(point_forces),
+            fixed(tensions),
+            fixed_mut(udot),
+        )
+    }
     fn muscle_names(&self) -> &'static [&'static str] {
         &MUSCLES
     }
@@ -244,9 +279,6 @@ impl System for Pendulum {
     }
     fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
         muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
-    }
-    fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
-        moment_arms(fixed(q), fixed_mut(arms))
     }
     fn contact_points(&self) -> &'static [usize] {
         &CONTACT_POINTS

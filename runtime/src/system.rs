@@ -96,10 +96,27 @@ pub trait System: Sync {
     fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
         let _ = (q, u, length, speed);
     }
-    /// Moment arms `−∂L/∂q` (m or dimensionless for prismatic coordinates), row-major
-    /// `n_muscles × n_q`: the generalised force of a unit tension.
+    /// Moment arms `−∂L/∂q` (m, or dimensionless for prismatic coordinates), row-major
+    /// `n_muscles × n_q`: the generalised force of a unit tension along each path, through the
+    /// path points' partial velocities. Computed from [`System::forcing_with_tensions`] with one
+    /// unit tension at a time (the forcing is linear in the tensions), so it allocates and is
+    /// meant for analysis, not the integration loop.
     fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
-        let _ = (q, arms);
+        let (n, n_m) = (self.n_q(), self.muscle_names().len());
+        let zeros = vec![0.0; n];
+        let forces = vec![[0.0; 3]; self.force_points().len()];
+        let mut tensions = vec![0.0; n_m];
+        let mut base = vec![0.0; n];
+        let mut f = vec![0.0; n];
+        self.forcing_with_tensions(q, &zeros, &zeros, &forces, &tensions, &mut base);
+        for m in 0..n_m {
+            tensions[m] = 1.0;
+            self.forcing_with_tensions(q, &zeros, &zeros, &forces, &tensions, &mut f);
+            tensions[m] = 0.0;
+            for k in 0..n {
+                arms[m * n + k] = f[k] - base[k];
+            }
+        }
     }
     /// [`System::forcing`] plus the generalised forces of the muscle tensions (N, one per
     /// muscle) along their paths.
@@ -114,6 +131,30 @@ pub trait System: Sync {
     ) {
         let _ = tensions;
         self.forcing(q, u, tau, point_forces, f);
+    }
+    /// Accelerations `u' = M⁻¹ F` for the given inputs and muscle tensions, without keeping
+    /// `M` or `F`. Generated models do it in one unrolled pass; this default (for hand-written
+    /// systems) allocates and uses [`crate::solve`]. A mass matrix that is not positive
+    /// definite gives non-finite accelerations.
+    fn accelerations(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[Vec3],
+        tensions: &[f64],
+        udot: &mut [f64],
+    ) {
+        let n = self.n_q();
+        let mut m = vec![0.0; n * n];
+        self.mass_matrix(q, &mut m);
+        self.forcing_with_tensions(q, u, tau, point_forces, tensions, udot);
+        let parents = self.coordinate_parents();
+        if crate::solve::ltdl_factor(&mut m, n, parents).is_ok() {
+            crate::solve::ltdl_solve(&m, n, parents, udot);
+        } else {
+            udot.fill(f64::NAN);
+        }
     }
     /// Ground-contact points: indices into [`System::force_points`] (so into the
     /// `point_forces` argument), in model order.

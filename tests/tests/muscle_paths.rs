@@ -1,7 +1,7 @@
-//! Muscle paths of every generated model with muscles: moment arms against finite differences
-//! of length, lengths against an independent computation from the recursive forward
-//! kinematics, via points switching exactly at their range limits, and the generalised force of
-//! tensions against the moment arms.
+//! Muscle paths of every generated model with muscles: lengths against an independent
+//! computation from the recursive forward kinematics, moment arms (the generalised force of a
+//! unit tension, from the generated forcing) against finite differences of length, lengthening
+//! speeds against moment arms, via points switching exactly at their range limits.
 
 use integration_tests::{random_state, relative_difference, workspace_root};
 use rand::{Rng, SeedableRng};
@@ -157,36 +157,6 @@ fn lengthening_speed_is_the_moment_arms_times_the_speeds() {
             assert!(
                 relative_difference(&speed, &expected) < 1e-12,
                 "{}: speeds",
-                sys.name()
-            );
-        }
-    }
-}
-
-#[test]
-fn tension_generalised_forces_are_the_moment_arms() {
-    for (sys, tree, _) in muscle_systems() {
-        let n = sys.n_q();
-        let n_m = sys.muscle_names().len();
-        let n_f = sys.force_points().len();
-        let mut rng = ChaCha8Rng::seed_from_u64(24);
-        let mut arms = vec![0.0; n_m * n];
-        let (mut f0, mut f1) = (vec![0.0; n], vec![0.0; n]);
-        for _ in 0..30 {
-            let (q, u) = random_state(&tree, &mut rng);
-            let tensions: Vec<f64> = (0..n_m).map(|_| rng.gen_range(0.0..1000.0)).collect();
-            let tau = vec![0.0; n];
-            let forces = vec![[0.0; 3]; n_f];
-            sys.forcing(&q, &u, &tau, &forces, &mut f0);
-            sys.forcing_with_tensions(&q, &u, &tau, &forces, &tensions, &mut f1);
-            sys.moment_arms(&q, &mut arms);
-            let from_tension: Vec<f64> = (0..n).map(|k| f1[k] - f0[k]).collect();
-            let expected: Vec<f64> = (0..n)
-                .map(|k| (0..n_m).map(|m| arms[m * n + k] * tensions[m]).sum())
-                .collect();
-            assert!(
-                relative_difference(&from_tension, &expected) < 1e-10,
-                "{}",
                 sys.name()
             );
         }

@@ -46,6 +46,7 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
 
     let mass = section("mass_matrix", &eqs.mass_matrix);
     let forcing = section("forcing", &eqs.forcing);
+    let accelerations = section("accelerations", &eqs.accelerations);
     let pose_roots: Vec<Id> = eqs
         .body_rotation
         .iter()
@@ -72,7 +73,6 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         .copied()
         .collect();
     let muscle_paths = section("muscle_paths", &path_roots);
-    let arms = section("moment_arms", &eqs.moment_arms);
     let contact_roots: Vec<Id> = eqs
         .contact_position
         .iter()
@@ -92,9 +92,10 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let coordinate_names = tree.coordinates.iter().map(|s| s.as_str());
     let body_names = tree.bodies.iter().map(|b| b.name.as_str());
     let point_names = tree.points.iter().map(|p| p.name.as_str());
-    let parents = runtime_coordinate_parents(tree)
-        .into_iter()
-        .map(|p| match p {
+    let parents = eqs
+        .coordinate_parents
+        .iter()
+        .map(|p| match *p {
             Some(i) => {
                 let i = int(i);
                 quote!(Some(#i))
@@ -108,6 +109,7 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
 
     let mass_body = assign_flat(&mass, quote!(m));
     let forcing_body = assign_flat(&forcing, quote!(f));
+    let accelerations_body = assign_flat(&accelerations, quote!(udot));
     let poses_body = {
         let StraightLine {
             statements, roots, ..
@@ -140,7 +142,6 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let n_passive = eqs.elements.passive.len();
     let (n_muscles_lit, n_contacts_lit, n_passive_lit) =
         (int(n_muscles), int(n_contacts), int(n_passive));
-    let n_arms = int(n_muscles * n);
     let muscle_names = eqs.elements.muscles.iter().map(|m| m.name.as_str());
     let muscle_params = eqs.elements.muscles.iter().map(|m| {
         let p = &m.params;
@@ -196,7 +197,6 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         });
         quote!(#(#statements)* #(#writes)*)
     };
-    let arms_body = assign_flat(&arms, quote!(arms));
     let contacts_body = {
         let StraightLine {
             statements, roots, ..
@@ -275,6 +275,20 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             #forcing_body
         }
 
+        /// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
+        /// and the tree-sparse `LᵀDL` solve, unrolled. A mass matrix that is not positive
+        /// definite (a singular configuration) shows as non-finite accelerations.
+        pub fn accelerations(
+            q: &[f64; N_Q],
+            u: &[f64; N_Q],
+            tau: &[f64; N_Q],
+            point_forces: &[[f64; 3]; N_FORCE_POINTS],
+            tensions: &[f64; N_MUSCLES],
+            udot: &mut [f64; N_Q],
+        ) {
+            #accelerations_body
+        }
+
         /// Musculotendon length and lengthening speed of every muscle.
         pub fn muscle_paths(
             q: &[f64; N_Q],
@@ -283,11 +297,6 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             speed: &mut [f64; N_MUSCLES],
         ) {
             #paths_body
-        }
-
-        /// Moment arms `−∂L/∂q` of every muscle about every coordinate, row-major.
-        pub fn moment_arms(q: &[f64; N_Q], arms: &mut [f64; #n_arms]) {
-            #arms_body
         }
 
         /// Ground-frame position and velocity of every contact point.
@@ -371,6 +380,17 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             ) {
                 forcing(fixed(q), fixed(u), fixed(tau), fixed(point_forces), fixed(tensions), fixed_mut(f))
             }
+            fn accelerations(
+                &self,
+                q: &[f64],
+                u: &[f64],
+                tau: &[f64],
+                point_forces: &[[f64; 3]],
+                tensions: &[f64],
+                udot: &mut [f64],
+            ) {
+                accelerations(fixed(q), fixed(u), fixed(tau), fixed(point_forces), fixed(tensions), fixed_mut(udot))
+            }
             fn muscle_names(&self) -> &'static [&'static str] {
                 &MUSCLES
             }
@@ -379,9 +399,6 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             }
             fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
                 muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
-            }
-            fn moment_arms(&self, q: &[f64], arms: &mut [f64]) {
-                moment_arms(fixed(q), fixed_mut(arms))
             }
             fn contact_points(&self) -> &'static [usize] {
                 &CONTACT_POINTS
@@ -460,24 +477,6 @@ fn assign_vec3(sl: &StraightLine, target: TokenStream, count: usize) -> TokenStr
         quote!(#target[#p] = [#(#v),*];)
     });
     quote!(#(#statements)* #(#writes)*)
-}
-
-/// Featherstone's λ over coordinates: the nearest ancestor link that has a coordinate.
-pub fn runtime_coordinate_parents(tree: &Tree) -> Vec<Option<usize>> {
-    (0..tree.n_q())
-        .map(|k| {
-            let mut link = tree
-                .link_of_coordinate(k)
-                .and_then(|l| tree.links[l].parent);
-            while let Some(l) = link {
-                if let Some(c) = tree.links[l].joint.coordinate() {
-                    return Some(c);
-                }
-                link = tree.links[l].parent;
-            }
-            None
-        })
-        .collect()
 }
 
 /// `kudo_skeleton` → `KudoSkeleton`.

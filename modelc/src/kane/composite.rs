@@ -90,8 +90,17 @@ pub fn equations(
             force: t.force,
         };
     }
-    // Applied point forces, brought into the link frame.
+    // Applied point forces. Those with a known ground position are summed per link in the
+    // ground frame (force and moment about the ground origin), then brought into the link
+    // frame once; the others are brought into the link frame one by one.
+    let mut ground_sums: Vec<Option<(Vec3, Vec3)>> = vec![None; n_links];
     for a in applied {
+        if let Some(p) = a.ground_position {
+            let (f_sum, m_sum) = ground_sums[a.link].unwrap_or((zero3, zero3));
+            let p_x_f = g.cross(p, a.force);
+            ground_sums[a.link] = Some((g.vec_add(f_sum, a.force), g.vec_add(m_sum, p_x_f)));
+            continue;
+        }
         let k = &links[a.link];
         let r = g.vec3_const(a.position);
         let f = g.mat_t_vec(&k.rotation_to_ground, a.force);
@@ -99,6 +108,19 @@ pub fn equations(
         let w = &mut resultant[a.link];
         w.force = g.vec_add(w.force, f);
         w.moment = g.vec_add(w.moment, r_x_f);
+    }
+
+    for (l, sums) in ground_sums.iter().enumerate() {
+        let Some((f_sum, m_sum)) = *sums else { continue };
+        let k = &links[l];
+        // Moment about the link origin o: M_o = M_0 − o × F.
+        let o_x_f = g.cross(k.origin, f_sum);
+        let m_o = g.vec_sub(m_sum, o_x_f);
+        let f = g.mat_t_vec(&k.rotation_to_ground, f_sum);
+        let m = g.mat_t_vec(&k.rotation_to_ground, m_o);
+        let w = &mut resultant[l];
+        w.force = g.vec_add(w.force, f);
+        w.moment = g.vec_add(w.moment, m);
     }
 
     // Leaves to root: accumulate composites and resultants into parents.

@@ -32,6 +32,7 @@ mod groups;
 mod kinematics;
 mod paths;
 mod per_body;
+mod solve;
 
 use crate::expr::{Graph, Id, Mat3, Vec3};
 use runtime::elements::ForceElements;
@@ -63,6 +64,10 @@ pub struct AppliedForce {
     pub position: [f64; 3],
     /// Force, ground frame.
     pub force: Vec3,
+    /// The point's ground-frame position when it is already computed (muscle path points):
+    /// the composite evaluation then sums such forces per link in the ground frame and turns
+    /// each link's sum into its frame once, instead of once per point.
+    pub ground_position: Option<Vec3>,
 }
 
 /// Mass properties of a rigid group, in the frame of its moving link.
@@ -124,6 +129,10 @@ pub struct Equations {
     pub mass_matrix: Vec<Id>,
     /// Forcing `F` of `M u' = F`.
     pub forcing: Vec<Id>,
+    /// Accelerations `u' = M⁻¹ F`, by the tree-sparse factorisation.
+    pub accelerations: Vec<Id>,
+    /// Nearest ancestor coordinate of each coordinate (Featherstone's λ).
+    pub coordinate_parents: Vec<Option<usize>>,
     /// Body frame rotations (body to ground), in model body order.
     pub body_rotation: Vec<Mat3>,
     /// Body frame origins in the ground frame.
@@ -144,8 +153,6 @@ pub struct Equations {
     pub muscle_length: Vec<Id>,
     /// Lengthening speed of every muscle.
     pub muscle_speed: Vec<Id>,
-    /// Moment arms `−∂L/∂q`, row-major `n_muscles × n_q`.
-    pub moment_arms: Vec<Id>,
     /// Ground-frame position of every contact point.
     pub contact_position: Vec<Vec3>,
     /// Ground-frame velocity of every contact point.
@@ -199,6 +206,7 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
             link: tree.points[p].link,
             position: tree.points[p].position,
             force,
+            ground_position: None,
         })
         .collect();
     let muscles = paths::muscles(&mut g, elements, &links, &inputs);
@@ -210,6 +218,8 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
             composite::equations(&mut g, tree, &inputs, &links, &terms, &applied)
         }
     };
+    let coordinate_parents = coordinate_parents(tree);
+    let accelerations = solve::accelerations(&mut g, &mass_matrix, &forcing, &coordinate_parents);
     let u_vars: Vec<crate::expr::Var> = inputs.u.iter().filter_map(|&id| g.as_var(id)).collect();
     let mut moment_arms = Vec::with_capacity(muscles.speed.len() * n);
     for &speed in &muscles.speed {
@@ -276,6 +286,8 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
         groups,
         mass_matrix,
         forcing,
+        accelerations,
+        coordinate_parents,
         body_rotation,
         body_origin,
         point_position,
@@ -287,7 +299,6 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
         elements: elements.clone(),
         muscle_length: muscles.length,
         muscle_speed: muscles.speed,
-        moment_arms,
         contact_position,
         contact_velocity,
     }
@@ -341,4 +352,20 @@ fn group_terms(g: &mut Graph, group: &Group, links: &[LinkKinematics]) -> GroupT
         force,
         torque,
     }
+}
+
+/// Featherstone's λ over coordinates: the nearest ancestor link that has a coordinate.
+pub fn coordinate_parents(tree: &Tree) -> Vec<Option<usize>> {
+    (0..tree.n_q())
+        .map(|k| {
+            let mut link = tree.link_of_coordinate(k).and_then(|l| tree.links[l].parent);
+            while let Some(l) = link {
+                if let Some(c) = tree.links[l].joint.coordinate() {
+                    return Some(c);
+                }
+                link = tree.links[l].parent;
+            }
+            None
+        })
+        .collect()
 }

@@ -21,14 +21,18 @@ pub struct MusclePaths {
     pub applied: Vec<AppliedForce>,
 }
 
-/// Ground-frame position and velocity of a point fixed in a link.
+/// Ground-frame position and velocity of a point fixed in a link:
+/// `p = o + R r`, `v = R v_o + (R ω) × (R r)`. The link's ground-frame `R v_o` and `R ω` are
+/// shared by all its points (hash-consing), so each further point costs one rotation and one
+/// cross product.
 pub fn point_motion(g: &mut Graph, link: &LinkKinematics, position: [f64; 3]) -> (Vec3, Vec3) {
     let r = g.vec3_const(position);
     let rr = g.mat_vec(&link.rotation_to_ground, r);
     let p = g.vec_add(link.origin, rr);
-    let w_x_r = g.cross(link.omega, r);
-    let v_local = g.vec_add(link.velocity, w_x_r);
-    let v = g.mat_vec(&link.rotation_to_ground, v_local);
+    let v_origin = g.mat_vec(&link.rotation_to_ground, link.velocity);
+    let omega = g.mat_vec(&link.rotation_to_ground, link.omega);
+    let w_x_r = g.cross(omega, rr);
+    let v = g.vec_add(v_origin, w_x_r);
     (p, v)
 }
 
@@ -73,6 +77,16 @@ pub fn muscles(
                 if g.is_zero(w) {
                     continue;
                 }
+                if muscle.points[i].link == muscle.points[j].link {
+                    // Both points on one rigid link: constant length, no speed, and the two
+                    // pulls cancel (equal, opposite, along the line joining them).
+                    let [a, b] = [&muscle.points[i].position, &muscle.points[j].position];
+                    let l = ((0..3).map(|c| (b[c] - a[c]).powi(2)).sum::<f64>()).sqrt();
+                    let l = g.constant(l);
+                    let wl = g.mul(w, l);
+                    length = g.add(length, wl);
+                    continue;
+                }
                 let d = g.vec_sub(points[j].0, points[i].0);
                 let dd = g.dot(d, d);
                 let l = g.sqrt(dd);
@@ -89,11 +103,12 @@ pub fn muscles(
                 forces[j] = g.vec_sub(forces[j], pull);
             }
         }
-        for (p, force) in muscle.points.iter().zip(forces) {
+        for ((p, force), (ground, _)) in muscle.points.iter().zip(forces).zip(&points) {
             out.applied.push(AppliedForce {
                 link: p.link,
                 position: p.position,
                 force,
+                ground_position: Some(*ground),
             });
         }
         out.length.push(length);
