@@ -96,7 +96,9 @@ pub fn heatmap(
                 .draw_series(std::iter::once(Text::new(
                     format_value(v),
                     (c as f64 - 0.28, y0 + 0.1),
-                    ("sans-serif", 13).into_font().color(&BLACK),
+                    ("sans-serif", 13)
+                        .into_font()
+                        .color(&text_colour(v, lo, hi)),
                 )))
                 .map_err(|e| plot_error(path, e))?;
         }
@@ -131,6 +133,16 @@ pub fn heatmap(
     .map_err(|e| plot_error(path, e))?;
     root.present().map_err(|e| plot_error(path, e))?;
     Ok(())
+}
+
+/// White on the dark ends of the colour scale, black in the middle.
+fn text_colour(v: f64, lo: f64, hi: f64) -> RGBColor {
+    let t = (v - lo) / (hi - lo);
+    if !(0.2..=0.85).contains(&t) {
+        WHITE
+    } else {
+        BLACK
+    }
 }
 
 fn format_value(v: f64) -> String {

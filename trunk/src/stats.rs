@@ -196,7 +196,8 @@ pub fn wilcoxon(x: &[f64], y: &[f64]) -> Option<TestResult> {
         .map(|(_, r)| r)
         .sum();
     let total = (n * (n + 1)) as f64 / 2.0;
-    let t = w_plus.min(total - w_plus);
+    // `+ 0.0` turns the empty sum's −0.0 into 0.0.
+    let t = w_plus.min(total - w_plus) + 0.0;
     if n <= 25 && ties.is_empty() {
         // Exact: number of subsets of {1..n} with each rank sum.
         let max = n * (n + 1) / 2;
