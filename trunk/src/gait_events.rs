@@ -4,8 +4,8 @@
 //! marker's vertical velocity (central differences of the trajectory low-passed at 8 Hz with
 //! a zero-lag Butterworth filter, the thesis's cutoff) has, after each mid-swing (a peak of the
 //! foot's forward speed), a trough as the foot drops onto the ground; the first trough
-//! within `search_window` after mid-swing marks the contact. Toe-off is the last peak of the
-//! vertical velocity before mid-swing (the foot lifting off).
+//! within `search_window` after mid-swing marks the contact. Toe-off is the highest peak of
+//! the vertical velocity before mid-swing (the foot lifting off).
 //!
 //! On the Gait2392 walking trial the trough itself comes 1.2 to 1.8 frames (20 to 30 ms)
 //! after the force-plate contact (Fy > 20 N): the dorsal midfoot marker keeps accelerating
@@ -252,8 +252,14 @@ pub fn detect_from_trajectory(
                 trough_time,
             });
         }
+        // Toe-off: the highest upward-velocity peak between the previous mid-swing and this
+        // one (the lift-off; smaller bumps come from the foot's roll-over).
         let previous = if k > 0 { mid_swings[k - 1] } else { 0 };
-        if let Some(&peak) = peaks_up.iter().rev().find(|&&i| i < ms && i > previous) {
+        if let Some(&peak) = peaks_up
+            .iter()
+            .filter(|&&i| i < ms && i > previous)
+            .max_by(|&&a, &&b| v_up[a].total_cmp(&v_up[b]))
+        {
             toe_offs.push(peak as f64 / rate);
         }
     }

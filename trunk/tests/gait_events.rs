@@ -86,6 +86,17 @@ fn gait2392_right_heel_strikes_match_sources_md() {
     assert_eq!(times.len(), 2, "{times:?}");
     assert!((times[0] - 0.618).abs() <= 1.0 / 60.0);
     assert!((times[1] - 1.853).abs() <= 1.0 / 60.0);
+    // Left toe-offs (force plate 0.788 s and 2.018 s) within two frames.
+    let left = detect(&data, "L.Midfoot.Sup", &EventOptions::default()).unwrap();
+    for plate in [0.788, 2.018] {
+        assert!(
+            left.toe_offs
+                .iter()
+                .any(|t| (t - plate).abs() <= 2.0 / 60.0),
+            "{:?} vs {plate}",
+            left.toe_offs
+        );
+    }
     // Right toe-off at about 1.41 s.
     assert!(
         events
