@@ -32,6 +32,9 @@ fn noiseless_rigid_m2_recovers_joint_angles_to_1e6_rad() {
         }
         worst_error = worst_error.max(fit.errors[f].iter().cloned().fold(0.0, f64::max));
     }
+    eprintln!(
+        "worst joint-angle error {worst_angle:e} rad, worst position error {worst_error:e} m"
+    );
     assert!(worst_angle <= 1e-6, "worst angle error {worst_angle} rad");
     assert!(worst_error <= 1e-9, "worst position error {worst_error} m");
 }
