@@ -58,7 +58,8 @@ pub struct SynthArgs {
     /// Sampling rate (Hz).
     #[arg(long, default_value_t = 100.0)]
     pub rate: f64,
-    /// Output file (.trc or .c3d).
+    /// Output file (.trc or .c3d; both keep OpenSim axes, y up, so read a synthetic .c3d
+    /// back with `--up y`).
     #[arg(long)]
     pub out: PathBuf,
     /// Also write a static standing trial (100 frames, same noise) to this file.

@@ -192,6 +192,12 @@ pub fn deformation(
                 }
                 n.normalize_mut();
                 let local = pelvis[k].transpose() * n;
+                if !local.iter().all(|v| v.is_finite()) {
+                    for plane in angles.iter_mut() {
+                        plane.push(f64::NAN);
+                    }
+                    continue;
+                }
                 if sign == 0.0 {
                     // Orient the normal posteriorly (away from the pelvic x axis).
                     sign = if local.x > 0.0 { -1.0 } else { 1.0 };
