@@ -11,4 +11,5 @@
 //! nmsim trunk aicc FILE... [--static FILE]... [--out-dir DIR]   (prints JSON)
 //! ```
 
+#[allow(unused_imports)]
 pub use trunk::cli::{run, TrunkArgs, TrunkCommand};
