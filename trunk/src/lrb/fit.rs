@@ -27,13 +27,15 @@
 //! Each frame is a nonlinear least-squares problem, the sum over markers of the squared
 //! distance between modelled and measured positions, solved by Levenberg–Marquardt with an
 //! analytic Jacobian (each parameter is a rotation about a known axis through a known point,
-//! or a translation). Frame 0 starts from a closed-form rigid (Kabsch) fit of the whole grid;
+//! or a translation), assembled straight into the normal equations and solved by Cholesky. Frame 0 starts from a closed-form rigid (Kabsch) fit of the whole grid;
 //! every later frame starts from the previous frame's solution. Missing markers (`NaN`) are
 //! left out of that frame's sum.
 
 use super::models::ModelKind;
 use crate::layout::{grid_index, Side, N_COL, N_ROW};
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+#[cfg(test)]
+use nalgebra::{DMatrix, DVector};
+use nalgebra::{Matrix3, Vector3};
 
 /// Errors of model construction and fitting.
 #[derive(Debug, thiserror::Error)]
@@ -341,7 +343,9 @@ impl LrbModel {
     }
 
     /// Residuals (modelled − measured) of the markers with `use_marker[m]` and their
-    /// Jacobian, rows `3k..3k+3` for the k-th used marker.
+    /// Jacobian, rows `3k..3k+3` for the k-th used marker. The solver uses the equivalent
+    /// [`LrbModel::normal_equations`]; this dense form is kept to check it.
+    #[cfg(test)]
     fn residual_and_jacobian(
         &self,
         q: &[f64],
@@ -408,6 +412,85 @@ impl LrbModel {
         q
     }
 
+    /// Gauss–Newton normal equations at `q` for the markers with `valid[m]`: writes
+    /// `normal = JᵀJ` (row-major, `n_param²`) and `gradient = Jᵀr`, returns `½|r|²`.
+    ///
+    /// Each marker's 3 × n_param Jacobian block is built and folded in at once, and only
+    /// its non-zero columns (the root and the joints at or below its segments) are visited,
+    /// so the dense Jacobian is never stored.
+    pub fn normal_equations(
+        &self,
+        q: &[f64],
+        measured: &[Vector3<f64>],
+        valid: &[bool],
+        normal: &mut [f64],
+        gradient: &mut [f64],
+    ) -> f64 {
+        let n_param = self.n_param();
+        let pose = self.pose(q);
+        normal.iter_mut().for_each(|v| *v = 0.0);
+        gradient.iter_mut().for_each(|v| *v = 0.0);
+        let mut cost = 0.0;
+        let mut block = [[0.0f64; 3]; 21];
+        let mut start = 0;
+        while start < self.links.len() {
+            let marker = self.links[start].marker;
+            let mut end = start;
+            while end < self.links.len() && self.links[end].marker == marker {
+                end += 1;
+            }
+            if !valid[marker] {
+                start = end;
+                continue;
+            }
+            let top_segment = self.links[start..end]
+                .iter()
+                .map(|l| l.segment)
+                .max()
+                .unwrap_or(0);
+            let n_col = 6 + 3 * top_segment;
+            for col in block.iter_mut().take(n_col) {
+                *col = [0.0; 3];
+            }
+            let mut residual = -measured[marker];
+            for link in &self.links[start..end] {
+                let s = link.segment;
+                let w = link.weight;
+                let p = pose.origins[s] + pose.rotations[s] * link.local;
+                residual += w * p;
+                for d in 0..3 {
+                    block[d][d] += w;
+                }
+                for j in 0..=s {
+                    let arm = p - pose.origins[j];
+                    for (e, axis) in pose.axes[j].iter().enumerate() {
+                        let dp = axis.cross(&arm) * w;
+                        let col = &mut block[3 + 3 * j + e];
+                        col[0] += dp.x;
+                        col[1] += dp.y;
+                        col[2] += dp.z;
+                    }
+                }
+            }
+            cost += 0.5 * residual.norm_squared();
+            for a in 0..n_col {
+                let ba = block[a];
+                gradient[a] += ba[0] * residual.x + ba[1] * residual.y + ba[2] * residual.z;
+                for b in 0..=a {
+                    let bb = block[b];
+                    normal[a * n_param + b] += ba[0] * bb[0] + ba[1] * bb[1] + ba[2] * bb[2];
+                }
+            }
+            start = end;
+        }
+        for a in 0..n_param {
+            for b in 0..a {
+                normal[b * n_param + a] = normal[a * n_param + b];
+            }
+        }
+        cost
+    }
+
     /// Fits one frame by Levenberg–Marquardt, starting from and overwriting `q`.
     pub fn fit_frame(
         &self,
@@ -415,82 +498,71 @@ impl LrbModel {
         q: &mut [f64],
         options: &FitOptions,
     ) -> FrameFit {
-        let row_of_marker: Vec<Option<usize>> = {
-            let mut k = 0;
-            measured
-                .iter()
-                .map(|p| {
-                    if p.iter().all(|v| v.is_finite()) {
-                        k += 1;
-                        Some(k - 1)
-                    } else {
-                        None
-                    }
-                })
-                .collect()
-        };
-        let n_valid = row_of_marker.iter().filter(|r| r.is_some()).count();
-        let n_param = self.n_param();
-        let mut residual = DVector::zeros(3 * n_valid);
-        let mut jacobian = DMatrix::zeros(3 * n_valid, n_param);
-        self.residual_and_jacobian(q, measured, &row_of_marker, &mut residual, &mut jacobian);
-        let mut cost = 0.5 * residual.norm_squared();
-        let mut normal = jacobian.tr_mul(&jacobian);
-        let mut gradient = jacobian.tr_mul(&residual);
-        let max_diag = (0..n_param).map(|i| normal[(i, i)]).fold(0.0, f64::max);
+        let valid: Vec<bool> = measured
+            .iter()
+            .map(|p| p.iter().all(|v| v.is_finite()))
+            .collect();
+        let n_valid = valid.iter().filter(|v| **v).count();
+        let n = self.n_param();
+        let mut normal = vec![0.0; n * n];
+        let mut gradient = vec![0.0; n];
+        let mut trial_normal = vec![0.0; n * n];
+        let mut trial_gradient = vec![0.0; n];
+        let mut damped = vec![0.0; n * n];
+        let mut step = vec![0.0; n];
+        let mut trial = vec![0.0; n];
+        let mut cost = self.normal_equations(q, measured, &valid, &mut normal, &mut gradient);
+        let max_diag = (0..n).map(|i| normal[i * n + i]).fold(0.0, f64::max);
         let mut mu = 1e-6 * max_diag.max(1e-12);
         let mut nu = 2.0;
         let mut iterations = 0;
         let mut converged = false;
-        let mut trial = vec![0.0; n_param];
-        let mut trial_residual = DVector::zeros(3 * n_valid);
-        let mut trial_jacobian = DMatrix::zeros(3 * n_valid, n_param);
         while iterations < options.max_iterations {
-            if gradient.amax() <= options.gradient_tolerance {
+            if gradient.iter().fold(0.0f64, |m, g| m.max(g.abs())) <= options.gradient_tolerance {
                 converged = true;
                 break;
             }
             iterations += 1;
-            let mut damped = normal.clone();
-            for i in 0..n_param {
-                damped[(i, i)] += mu * normal[(i, i)].max(1e-12);
+            damped.copy_from_slice(&normal);
+            for i in 0..n {
+                damped[i * n + i] += mu * normal[i * n + i].max(1e-12);
             }
-            let Some(chol) = damped.cholesky() else {
+            for i in 0..n {
+                step[i] = -gradient[i];
+            }
+            if !cholesky_solve(&mut damped, &mut step, n) {
                 mu *= nu;
                 nu *= 2.0;
                 continue;
-            };
-            let step = chol.solve(&(-&gradient));
+            }
             let q_norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if step.norm() <= options.step_tolerance * (q_norm + options.step_tolerance) {
+            let step_norm = step.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if step_norm <= options.step_tolerance * (q_norm + options.step_tolerance) {
                 converged = true;
                 break;
             }
-            for i in 0..n_param {
+            for i in 0..n {
                 trial[i] = q[i] + step[i];
             }
-            self.residual_and_jacobian(
+            let trial_cost = self.normal_equations(
                 &trial,
                 measured,
-                &row_of_marker,
-                &mut trial_residual,
-                &mut trial_jacobian,
+                &valid,
+                &mut trial_normal,
+                &mut trial_gradient,
             );
-            let trial_cost = 0.5 * trial_residual.norm_squared();
             let mut predicted = 0.0;
-            for i in 0..n_param {
+            for i in 0..n {
                 predicted +=
-                    0.5 * step[i] * (mu * normal[(i, i)].max(1e-12) * step[i] - gradient[i]);
+                    0.5 * step[i] * (mu * normal[i * n + i].max(1e-12) * step[i] - gradient[i]);
             }
             let rho = (cost - trial_cost) / predicted.max(1e-300);
             if trial_cost < cost && rho > 0.0 {
                 q.copy_from_slice(&trial);
-                std::mem::swap(&mut residual, &mut trial_residual);
-                std::mem::swap(&mut jacobian, &mut trial_jacobian);
+                std::mem::swap(&mut normal, &mut trial_normal);
+                std::mem::swap(&mut gradient, &mut trial_gradient);
                 let improvement = cost - trial_cost;
                 cost = trial_cost;
-                normal = jacobian.tr_mul(&jacobian);
-                gradient = jacobian.tr_mul(&residual);
                 mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 nu = 2.0;
                 if improvement <= options.relative_cost_tolerance * cost {
@@ -642,6 +714,45 @@ impl TrialFit {
     }
 }
 
+/// Solves `A x = b` in place for a symmetric positive-definite `A` (row-major `n × n`,
+/// overwritten by its Cholesky factor; `b` becomes `x`). Returns false if `A` is not
+/// positive definite.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for k in 0..j {
+                v -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = v / d;
+        }
+    }
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= a[i * n + k] * b[k];
+        }
+        b[i] = v / a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = b[i];
+        for k in i + 1..n {
+            v -= a[k * n + i] * b[k];
+        }
+        b[i] = v / a[i * n + i];
+    }
+    true
+}
+
 /// Best rotation `R` and translation `t` with `R a_i + t ≈ b_i` (Kabsch, via SVD).
 pub fn kabsch(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> (Matrix3<f64>, Vector3<f64>) {
     let n = a.len().max(1) as f64;
@@ -700,6 +811,70 @@ mod tests {
         assert!(r.column(0).dot(&Vector3::x()) > 0.9);
         assert!(r.column(1).dot(&-Vector3::z()) > 0.9);
         assert!(r.column(2).dot(&Vector3::y()) > 0.9);
+    }
+
+    #[test]
+    fn normal_equations_match_the_dense_jacobian() {
+        let template = neutral_grid();
+        for kind in ModelKind::ALL {
+            let model = LrbModel::new(kind, &template).unwrap();
+            let mut q = model.reference_params();
+            for (i, v) in q.iter_mut().enumerate() {
+                *v += 0.03 * ((i as f64) * 1.3).cos();
+            }
+            let measured: Vec<Vector3<f64>> = template
+                .iter()
+                .enumerate()
+                .map(|(m, p)| p + Vector3::new(0.001 * (m as f64).sin(), 0.0, 0.002))
+                .collect();
+            let mut valid = vec![true; 70];
+            valid[5] = false;
+            let mut k = 0;
+            let rows: Vec<Option<usize>> = valid
+                .iter()
+                .map(|&v| {
+                    if v {
+                        k += 1;
+                        Some(k - 1)
+                    } else {
+                        None
+                    }
+                })
+                .collect();
+            let p = model.n_param();
+            let mut r = DVector::zeros(3 * 69);
+            let mut jac = DMatrix::zeros(3 * 69, p);
+            model.residual_and_jacobian(&q, &measured, &rows, &mut r, &mut jac);
+            let jtj = jac.tr_mul(&jac);
+            let jtr = jac.tr_mul(&r);
+            let mut normal = vec![0.0; p * p];
+            let mut gradient = vec![0.0; p];
+            let cost = model.normal_equations(&q, &measured, &valid, &mut normal, &mut gradient);
+            assert!((cost - 0.5 * r.norm_squared()).abs() < 1e-15);
+            for a in 0..p {
+                assert!((gradient[a] - jtr[a]).abs() < 1e-13, "{kind}");
+                for b in 0..p {
+                    assert!((normal[a * p + b] - jtj[(a, b)]).abs() < 1e-12, "{kind}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn cholesky_solves_a_small_system() {
+        let mut a = vec![4.0, 2.0, 0.6, 2.0, 5.0, 1.0, 0.6, 1.0, 3.0];
+        let x = [1.0, -2.0, 0.5];
+        let mut b = vec![
+            4.0 * x[0] + 2.0 * x[1] + 0.6 * x[2],
+            2.0 * x[0] + 5.0 * x[1] + 1.0 * x[2],
+            0.6 * x[0] + 1.0 * x[1] + 3.0 * x[2],
+        ];
+        assert!(cholesky_solve(&mut a, &mut b, 3));
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14);
+        }
+        let mut singular = vec![1.0, 1.0, 1.0, 1.0];
+        assert!(!cholesky_solve(&mut singular, &mut [1.0, 1.0], 2));
     }
 
     #[test]
