@@ -16,7 +16,8 @@ use std::error::Error;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Arguments of `nmsim trunk`.
+/// Trunk kinematics (thesis chapters 2 to 4): synthetic trunks, deformation measures,
+/// linked-rigid-body fits and AICc model selection.
 #[derive(Debug, clap::Args)]
 pub struct TrunkArgs {
     /// The trunk command.
