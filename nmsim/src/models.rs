@@ -1,5 +1,6 @@
 //! Finding models: generated systems by name, and model files for the exporters.
 
+use crate::export::{MusclePath, PathSite};
 use runtime::system::System;
 use std::path::{Path, PathBuf};
 
@@ -87,11 +88,32 @@ pub fn model_file(model: &str, dir: &Path) -> Result<PathBuf, FindError> {
     })
 }
 
-/// Load the model file for `model` (see [`model_file`]) and lower it to its tree.
-pub fn tree(model: &str, dir: &Path) -> anyhow::Result<runtime::tree::Tree> {
+/// Load the model file for `model` (see [`model_file`]), lower it to its tree and resolve its
+/// muscle paths to tree links.
+pub fn tree_and_muscles(
+    model: &str,
+    dir: &Path,
+) -> anyhow::Result<(runtime::tree::Tree, Vec<MusclePath>)> {
     let path = model_file(model, dir)?;
     let model = modelc::model::load(&path).map_err(|d| anyhow::anyhow!("{d}"))?;
-    Ok(model.tree())
+    let tree = model.tree();
+    let muscles = model
+        .muscles
+        .iter()
+        .map(|muscle| MusclePath {
+            name: muscle.name.clone(),
+            points: muscle
+                .path
+                .iter()
+                .map(|point| PathSite {
+                    link: tree.bodies[point.body].link,
+                    position: point.position,
+                    active_when: point.active_when,
+                })
+                .collect(),
+        })
+        .collect();
+    Ok((tree, muscles))
 }
 
 /// Create the directory an output file goes into, if it is missing.

@@ -11,7 +11,11 @@ forces tau = M u' - F, then evaluates the same quantities with
 
 It also compares the kinematic outputs: the whole-body centre of mass and the kinetic and
 potential energy with both peers, and the named points' positions and velocities with MuJoCo's
-sites (site_xpos, mj_objectVelocity).
+sites (site_xpos, mj_objectVelocity). For muscles it rebuilds each path from MuJoCo's path-point
+sites (the active ones, the conditions read from the model file): length as the sum of segment
+lengths, moment arms -dL/dq from the site Jacobians (mj_jacSite), speed dL/dq u; and where no
+conditional via point is active it also compares MuJoCo's own spatial tendon (ten_length,
+ten_velocity, -ten_J).
 
 Coordinates are matched by joint name (the exporters name each joint after its coordinate),
 so the peers' own joint order does not matter. Writes a JSON summary with the worst relative
@@ -22,6 +26,7 @@ import argparse
 import json
 import subprocess
 import sys
+import tomllib
 
 import mujoco
 import numpy as np
@@ -86,12 +91,25 @@ def full_mass_matrix(model, data):
     return m
 
 
+def tendon_jacobian(model, data, tendon):
+    """Row `tendon` of the tendon Jacobian, dense (MuJoCo 4 stores it sparse)."""
+    ten_j = np.asarray(data.ten_J)
+    if ten_j.size == model.ntendon * model.nv and not hasattr(model, "ten_J_rownnz"):
+        return ten_j.reshape(model.ntendon, model.nv)[tendon]
+    row = np.zeros(model.nv)
+    start = model.ten_J_rowadr[tendon]
+    for k in range(model.ten_J_rownnz[tendon]):
+        row[model.ten_J_colind[start + k]] = ten_j[start + k]
+    return row
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--nmsim", required=True)
     p.add_argument("--model", required=True)
     p.add_argument("--urdf", required=True)
     p.add_argument("--mjcf", required=True)
+    p.add_argument("--model-file", required=True, help="the model's TOML, for via-point ranges")
     p.add_argument("--gravity", required=True, help="gx,gy,gz (m/s^2), as --gravity=...",
                    type=lambda s: [float(x) for x in s.split(",")])
     p.add_argument("--samples", type=int, default=20)
@@ -120,6 +138,9 @@ def main():
     pin_q, pin_v = pinocchio_index(pm, names)
     mj_q, mj_v = mujoco_index(mm, names)
 
+    fixed_mass = pm.inertias[0].mass
+    fixed_com = np.array(pm.inertias[0].lever)
+
     states = []
     for _ in range(a.samples):
         states.append({
@@ -145,6 +166,31 @@ def main():
     if points:
         worst["mujoco"]["points"] = 0.0
 
+    # Muscle paths: site ids of each path point and the conditions of the conditional ones.
+    with open(a.model_file, "rb") as f:
+        spec = tomllib.load(f)
+    declared = {m["name"]: m for m in spec.get("muscles", [])}
+    muscles = []
+    for k, name in enumerate(probe["muscles"]):
+        if name not in declared:
+            sys.exit(f"muscle {name!r} is not in {a.model_file}")
+        path = []
+        for i, point in enumerate(declared[name]["path"]):
+            site = mujoco.mj_name2id(mm, mujoco.mjtObj.mjOBJ_SITE, f"{name}_p{i}")
+            if site < 0:
+                sys.exit(f"MuJoCo model has no site {name}_p{i}")
+            condition = None
+            if "active_when" in point:
+                c = point["active_when"]
+                condition = (names.index(c["coordinate"]), np.radians(c["range_deg"]))
+            path.append((site, condition))
+        tendon = mujoco.mj_name2id(mm, mujoco.mjtObj.mjOBJ_TENDON, name)
+        muscles.append((path, tendon))
+    coverage = {"conditional_active": 0, "conditional_inactive": 0}
+    if muscles:
+        for quantity in ("muscle_length", "muscle_speed", "moment_arm", "tendon"):
+            worst["mujoco"][quantity] = 0.0
+
     def record(peer, quantity, value):
         worst[peer][quantity] = max(worst[peer][quantity], value)
 
@@ -167,10 +213,15 @@ def main():
                relative(f_ours, -pin.rnea(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
         record("pinocchio", "udot",
                relative(a_ours, pin.aba(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
-        record("pinocchio", "com", relative(e["center_of_mass"], pin.centerOfMass(pm, pd, qp)))
+        # Pinocchio merges bodies welded to the ground into the universe, whose mass its centre
+        # of mass and potential energy leave out; ours (and MuJoCo's) count it.
+        com_pin = pin.centerOfMass(pm, pd, qp)
+        moving = pd.mass[0]
+        com_pin = (moving * com_pin + fixed_mass * fixed_com) / (moving + fixed_mass)
+        record("pinocchio", "com", relative(e["center_of_mass"], com_pin))
         energy_ours = [e["kinetic_energy"], e["potential_energy"]]
         energy_pin = [pin.computeKineticEnergy(pm, pd, qp, vp),
-                      pin.computePotentialEnergy(pm, pd, qp)]
+                      pin.computePotentialEnergy(pm, pd, qp) - fixed_mass * pm.gravity.linear @ fixed_com]
         record("pinocchio", "energy", relative(energy_ours, energy_pin))
 
         # MuJoCo.
@@ -194,6 +245,40 @@ def main():
                 mj_points.append(np.concatenate([md.site_xpos[site], velocity[3:]]))
             ours_points = np.hstack([e["point_positions"], e["point_velocities"]])
             record("mujoco", "points", relative(ours_points, mj_points))
+        if muscles:
+            lengths, arms = [], []
+            tendon_ours, tendon_mj = [], []
+            jacp = np.zeros((3, mm.nv))
+            for k, (path, tendon) in enumerate(muscles):
+                active = [site for site, c in path
+                          if c is None or c[1][0] <= q[c[0]] <= c[1][1]]
+                length, gradient = 0.0, np.zeros(mm.nv)
+                for s0, s1 in zip(active, active[1:]):
+                    d = md.site_xpos[s1] - md.site_xpos[s0]
+                    mujoco.mj_jacSite(mm, md, jacp, None, s1)
+                    j1 = jacp.copy()
+                    mujoco.mj_jacSite(mm, md, jacp, None, s0)
+                    length += np.linalg.norm(d)
+                    gradient += d @ (j1 - jacp) / np.linalg.norm(d)
+                lengths.append(length)
+                arms.append(-gradient[mj_v])
+                conditional_active = any(c is not None and c[1][0] <= q[c[0]] <= c[1][1]
+                                         for _, c in path)
+                if any(c is not None for _, c in path):
+                    coverage["conditional_active" if conditional_active
+                             else "conditional_inactive"] += 1
+                if tendon >= 0 and not conditional_active:
+                    j = tendon_jacobian(mm, md, tendon)
+                    tendon_ours.append([e["muscle_lengths"][k], e["muscle_speeds"][k],
+                                        *e["moment_arms"][k]])
+                    tendon_mj.append([md.ten_length[tendon], md.ten_velocity[tendon],
+                                      *(-j[mj_v])])
+            arms = np.array(arms)
+            record("mujoco", "muscle_length", relative(e["muscle_lengths"], lengths))
+            record("mujoco", "moment_arm", relative(e["moment_arms"], arms))
+            record("mujoco", "muscle_speed", relative(e["muscle_speeds"], -arms @ u))
+            if tendon_ours:
+                record("mujoco", "tendon", relative(tendon_ours, tendon_mj))
         md.qacc[:] = 0.0; md.qacc[mj_v] = udot
         mujoco.mj_inverse(mm, md)
         record("mujoco", "inverse", relative(tau_ours, md.qfrc_inverse[mj_v]))
@@ -205,6 +290,7 @@ def main():
         "pinocchio_version": pin.__version__,
         "mujoco_version": mujoco.__version__,
         "worst": worst,
+        "muscle_states_with_conditional_via_points": coverage,
     }
     with open(a.summary, "w") as f:
         json.dump(summary, f, indent=2)
@@ -214,6 +300,9 @@ def main():
         bad = max(quantities.values()) > a.tolerance
         failed |= bad
         print(f"{a.model:<16} {peer:<10} {cells}  {'FAIL' if bad else 'ok'}", flush=True)
+    if sum(coverage.values()):
+        print(f"{'':<16} {'':<10} muscle states with a conditional via point active "
+              f"{coverage['conditional_active']}, inactive {coverage['conditional_inactive']}")
     sys.exit(1 if failed else 0)
 
 

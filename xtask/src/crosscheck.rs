@@ -160,6 +160,8 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
             .arg(&urdf)
             .arg("--mjcf")
             .arg(&mjcf)
+            .arg("--model-file")
+            .arg(&model_file)
             .arg(format!("--gravity={gx:e},{gy:e},{gz:e}"))
             .args(["--samples", &args.samples.to_string()])
             .args(["--seed", &args.seed.to_string()])

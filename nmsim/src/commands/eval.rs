@@ -62,6 +62,14 @@ pub struct Evaluation {
     pub kinetic_energy: f64,
     /// Potential energy `-m g · r_com` (J).
     pub potential_energy: f64,
+    /// Muscle names, the order of the muscle arrays.
+    pub muscles: Vec<String>,
+    /// Musculotendon lengths along the paths (m).
+    pub muscle_lengths: Vec<f64>,
+    /// Musculotendon lengthening speeds (m/s).
+    pub muscle_speeds: Vec<f64>,
+    /// Moment arms `-∂L/∂q`, one row per muscle.
+    pub moment_arms: Vec<Vec<f64>>,
 }
 
 /// Inverse dynamics at one state.
@@ -80,6 +88,13 @@ fn names(sys: &dyn System) -> Vec<String> {
     sys.coordinate_names()
         .iter()
         .map(|s| s.to_string())
+        .collect()
+}
+
+/// The row-major `n_rows × n_columns` matrix `values` as nested rows.
+fn rows(values: &[f64], n_rows: usize, n_columns: usize) -> Vec<Vec<f64>> {
+    (0..n_rows)
+        .map(|i| values[i * n_columns..(i + 1) * n_columns].to_vec())
         .collect()
 }
 
@@ -102,13 +117,19 @@ pub fn evaluate(
     sys.point_positions(q, &mut point_positions);
     sys.point_velocities(q, u, &mut point_velocities);
     let energy = sys.energy(q, u);
+    let n_muscles = sys.muscle_names().len();
+    let mut muscle_lengths = vec![0.0; n_muscles];
+    let mut muscle_speeds = vec![0.0; n_muscles];
+    let mut moment_arms = vec![0.0; n_muscles * n];
+    sys.muscle_paths(q, u, &mut muscle_lengths, &mut muscle_speeds);
+    sys.moment_arms(q, &mut moment_arms);
     Ok(Evaluation {
         model: sys.name().to_string(),
         coordinates: names(sys),
         q: q.to_vec(),
         u: u.to_vec(),
         tau: tau.to_vec(),
-        mass_matrix: data.mass_matrix.chunks(n).map(<[f64]>::to_vec).collect(),
+        mass_matrix: rows(&data.mass_matrix, n, n),
         forcing: data.forcing,
         udot: data.udot,
         points: sys.point_names().iter().map(|s| s.to_string()).collect(),
@@ -117,6 +138,10 @@ pub fn evaluate(
         center_of_mass: sys.center_of_mass(q),
         kinetic_energy: energy.kinetic,
         potential_energy: energy.potential,
+        muscles: sys.muscle_names().iter().map(|s| s.to_string()).collect(),
+        muscle_lengths,
+        muscle_speeds,
+        moment_arms: rows(&moment_arms, n_muscles, n),
     })
 }
 

@@ -34,12 +34,12 @@ pub fn run(args: &ExportArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         .models_dir
         .clone()
         .unwrap_or_else(crate::models::default_models_dir);
-    let tree = crate::models::tree(&args.model, &dir)?;
+    let (tree, muscles) = crate::models::tree_and_muscles(&args.model, &dir)?;
     let format = match args.format {
         FormatArg::Urdf => Format::Urdf,
         FormatArg::Mjcf => Format::Mjcf,
     };
-    let text = export(&tree, format)?;
+    let text = export(&tree, &muscles, format)?;
     match &args.out {
         Some(path) => {
             crate::models::create_parent_dir(path)?;

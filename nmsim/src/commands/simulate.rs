@@ -87,13 +87,16 @@ pub enum SimulateError {
     #[error("invalid settings: {0}")]
     Invalid(String),
     #[error(
-        "simulation of `{model}` diverged after t = {t} s: non-finite {} in the next step",
-        .names.join(", ")
+        "simulation of `{model}` diverged after t = {t} s: non-finite {} in the next step{}",
+        .names.join(", "),
+        .cause.as_ref().map(|c| format!(" ({c})")).unwrap_or_default()
     )]
     Diverged {
         model: String,
         t: f64,
         names: Vec<String>,
+        /// The model's own message about the failed evaluation, if it gave one.
+        cause: Option<String>,
     },
     #[error("simulation of `{model}` stopped at t = {t} s: {message}")]
     Failed {
@@ -105,24 +108,35 @@ pub enum SimulateError {
     Io(std::io::Error),
 }
 
-/// An ODE that answers a non-finite state with a non-finite derivative instead of asking the
-/// model (whose mass matrix factorisation would fail on NaN and abort the integration as a
-/// model error): the integrators then see the blow-up as what it is, and Dormand-Prince
-/// retries with a smaller step before reporting the non-finite components.
-struct FiniteGuard<O>(O);
+/// An ODE that turns a failed or non-finite evaluation into non-finite derivatives instead of
+/// an error. The model refuses to evaluate where its accelerations are not finite (a state
+/// that overflowed, or a singular configuration), which would abort the integration as a model
+/// error at the first trial step that went too far; with this guard Dormand-Prince retries
+/// with smaller steps, and only a blow-up it cannot step around is reported, as divergence,
+/// naming the non-finite variables and keeping the model's last complaint for the message.
+struct FiniteGuard<O> {
+    ode: O,
+    last_error: Option<String>,
+}
 
 impl<O: Ode> Ode for FiniteGuard<O> {
     fn dim(&self) -> usize {
-        self.0.dim()
+        self.ode.dim()
     }
 
     fn derivative(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), OdeError> {
-        if x.iter().all(|v| v.is_finite()) {
-            self.0.derivative(t, x, dxdt)
-        } else {
+        if !x.iter().all(|v| v.is_finite()) {
             dxdt.fill(f64::NAN);
-            Ok(())
+            return Ok(());
         }
+        if let Err(e) = self.ode.derivative(t, x, dxdt) {
+            // Keep the components the model reported as non-finite, if it wrote them.
+            if dxdt.iter().all(|v| v.is_finite()) {
+                dxdt.fill(f64::NAN);
+            }
+            self.last_error = Some(e.message);
+        }
+        Ok(())
     }
 }
 
@@ -212,7 +226,10 @@ pub fn simulate(
     let names = state_names(sys);
     let model = sys.name().to_string();
     let mut data = Data::new(sys);
-    let mut ode = FiniteGuard(PassiveOde::new(sys, &mut data));
+    let mut ode = FiniteGuard {
+        ode: PassiveOde::new(sys, &mut data),
+        last_error: None,
+    };
     let (steps, rejected, evaluations, t_end) = match config.integrator {
         Integrator::Dopri5 => {
             let mut dp = DormandPrince::new(2 * n);
@@ -235,6 +252,7 @@ pub fn simulate(
                     model: model.clone(),
                     t,
                     names: indices.iter().map(|&i| names[i].clone()).collect(),
+                    cause: ode.last_error.take(),
                 },
                 IntegrateError::StepSizeUnderflow { t, .. }
                 | IntegrateError::Ode { t, .. }
@@ -284,6 +302,7 @@ pub fn simulate(
                             model,
                             t,
                             names: bad,
+                            cause: ode.last_error.take(),
                         });
                     }
                     steps += 1;

@@ -14,7 +14,7 @@
 //! `M qacc + bias`. Named points become `<site>`s of their body (points are always on bodies,
 //! and bodies carry mass, so they never sit on a merged massless link).
 
-use super::{check, escape, joint_name, nums, quaternion, ExportError};
+use super::{check, escape, joint_name, nums, quaternion, ExportError, MusclePath};
 use runtime::tree::{LinkJoint, Mat3, Tree, Vec3, IDENTITY};
 use std::fmt::Write as _;
 
@@ -57,9 +57,19 @@ fn rotate_transposed(r: &Mat3, v: Vec3) -> Vec3 {
     [0, 1, 2].map(|i| r[0][i] * v[0] + r[1][i] * v[1] + r[2][i] * v[2])
 }
 
-/// The MJCF text of `tree`.
-pub fn to_mjcf(tree: &Tree) -> Result<String, ExportError> {
+/// Name of the site of point `index` of `muscle`'s path.
+pub fn path_site_name(muscle: &MusclePath, index: usize) -> String {
+    format!("{}_p{index}", muscle.name)
+}
+
+/// The MJCF text of `tree`, with a spatial tendon per muscle path.
+///
+/// Every path point becomes a site named `<muscle>_p<i>` (see [`path_site_name`]). MuJoCo's
+/// tendons have no conditional points, so each tendon runs through the points that are always
+/// active: it is the muscle's path whenever its conditional via points are inactive.
+pub fn to_mjcf(tree: &Tree, muscles: &[MusclePath]) -> Result<String, ExportError> {
     check(tree)?;
+    check_muscles(tree, muscles)?;
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); tree.links.len()];
     let mut roots = Vec::new();
     for (i, link) in tree.links.iter().enumerate() {
@@ -85,15 +95,73 @@ pub fn to_mjcf(tree: &Tree) -> Result<String, ExportError> {
     let _ = writeln!(s, "  </option>");
     let _ = writeln!(s, "  <worldbody>");
     for &root in &roots {
-        write_body(tree, &children, root, 2, &mut s);
+        write_body(tree, muscles, &children, root, 2, &mut s);
     }
     let _ = writeln!(s, "  </worldbody>");
+    let tendons: Vec<(&MusclePath, Vec<usize>)> = muscles
+        .iter()
+        .map(|m| {
+            let always = (0..m.points.len())
+                .filter(|&i| m.points[i].active_when.is_none())
+                .collect::<Vec<_>>();
+            (m, always)
+        })
+        .filter(|(_, always)| always.len() >= 2)
+        .collect();
+    if !tendons.is_empty() {
+        let _ = writeln!(s, "  <tendon>");
+        for (muscle, always) in tendons {
+            let _ = writeln!(s, r#"    <spatial name="{}">"#, escape(&muscle.name));
+            for i in always {
+                let _ = writeln!(
+                    s,
+                    r#"      <site site="{}"/>"#,
+                    escape(&path_site_name(muscle, i))
+                );
+            }
+            let _ = writeln!(s, "    </spatial>");
+        }
+        let _ = writeln!(s, "  </tendon>");
+    }
     let _ = writeln!(s, "</mujoco>");
     Ok(s)
 }
 
+/// Sites must have unique names and sit on links that become bodies of their own.
+fn check_muscles(tree: &Tree, muscles: &[MusclePath]) -> Result<(), ExportError> {
+    let mut names: std::collections::BTreeSet<String> =
+        tree.points.iter().map(|p| p.name.clone()).collect();
+    for muscle in muscles {
+        for (i, point) in muscle.points.iter().enumerate() {
+            let name = path_site_name(muscle, i);
+            if !names.insert(name.clone()) {
+                return Err(ExportError::DuplicateName {
+                    model: tree.name.clone(),
+                    kind: "sites",
+                    name,
+                });
+            }
+            if !point.position.iter().all(|x| x.is_finite()) {
+                return Err(ExportError::NonFinite {
+                    model: tree.name.clone(),
+                    link: tree.links[point.link].name.clone(),
+                    what: "muscle path point",
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Write the body that starts at link `first` (and its subtree) at indentation `depth`.
-fn write_body(tree: &Tree, children: &[Vec<usize>], first: usize, depth: usize, s: &mut String) {
+fn write_body(
+    tree: &Tree,
+    muscles: &[MusclePath],
+    children: &[Vec<usize>],
+    first: usize,
+    depth: usize,
+    s: &mut String,
+) {
     // The chain of links this body carries: massless links with one child merge into it.
     let mut chain = vec![first];
     let mut last = first;
@@ -163,8 +231,20 @@ fn write_body(tree: &Tree, children: &[Vec<usize>], first: usize, depth: usize, 
             nums(&point.position)
         );
     }
+    for muscle in muscles {
+        for (i, point) in muscle.points.iter().enumerate() {
+            if point.link == last {
+                let _ = writeln!(
+                    s,
+                    r#"{pad}  <site name="{}" pos="{}"/>"#,
+                    escape(&path_site_name(muscle, i)),
+                    nums(&point.position)
+                );
+            }
+        }
+    }
     for &child in &children[last] {
-        write_body(tree, children, child, depth + 1, s);
+        write_body(tree, muscles, children, child, depth + 1, s);
     }
     let _ = writeln!(s, "{pad}</body>");
 }
@@ -230,7 +310,7 @@ mod tests {
     #[test]
     fn one_joint_per_coordinate_named_after_it_and_gravity_in_options() {
         let tree = sample_tree();
-        let text = to_mjcf(&tree).unwrap();
+        let text = to_mjcf(&tree, &[]).unwrap();
         let doc = roxmltree::Document::parse(&text).unwrap();
         let joints: Vec<&str> = doc
             .descendants()
@@ -251,7 +331,7 @@ mod tests {
     #[test]
     fn body_poses_match_the_tree_at_random_configurations() {
         let tree = sample_tree();
-        let text = to_mjcf(&tree).unwrap();
+        let text = to_mjcf(&tree, &[]).unwrap();
         let doc = roxmltree::Document::parse(&text).unwrap();
         let world = doc
             .descendants()
@@ -278,7 +358,7 @@ mod tests {
     #[test]
     fn points_become_sites_of_their_bodies() {
         let tree = sample_tree();
-        let text = to_mjcf(&tree).unwrap();
+        let text = to_mjcf(&tree, &[]).unwrap();
         let doc = roxmltree::Document::parse(&text).unwrap();
         for point in &tree.points {
             let site = doc
@@ -298,9 +378,54 @@ mod tests {
     }
 
     #[test]
+    fn muscle_paths_become_sites_and_tendons_through_the_unconditional_points() {
+        use crate::export::PathSite;
+        let tree = sample_tree();
+        let site = |link, position, active_when| PathSite {
+            link,
+            position,
+            active_when,
+        };
+        let muscles = [MusclePath {
+            name: "flexor".to_string(),
+            points: vec![
+                site(2, [0.01, 0.2, 0.0], None),
+                site(2, [0.02, 0.45, 0.0], Some((3, [30.0, 120.0]))),
+                site(4, [0.0, -0.1, 0.01], None),
+            ],
+        }];
+        let text = to_mjcf(&tree, &muscles).unwrap();
+        let doc = roxmltree::Document::parse(&text).unwrap();
+        for (i, point) in muscles[0].points.iter().enumerate() {
+            let name = format!("flexor_p{i}");
+            let site = doc
+                .descendants()
+                .find(|n| n.has_tag_name("site") && n.attribute("name") == Some(&name))
+                .unwrap();
+            let body = site.parent_element().unwrap().attribute("name").unwrap();
+            assert_eq!(body, tree.links[point.link].name);
+            assert_eq!(
+                parse_vec(site.attribute("pos").unwrap()),
+                point.position.to_vec()
+            );
+        }
+        let spatial = doc
+            .descendants()
+            .find(|n| n.has_tag_name("spatial"))
+            .unwrap();
+        assert_eq!(spatial.attribute("name"), Some("flexor"));
+        let through: Vec<&str> = spatial
+            .children()
+            .filter(|n| n.has_tag_name("site"))
+            .map(|n| n.attribute("site").unwrap())
+            .collect();
+        assert_eq!(through, ["flexor_p0", "flexor_p2"]);
+    }
+
+    #[test]
     fn inertias_are_written_exactly() {
         let tree = sample_tree();
-        let text = to_mjcf(&tree).unwrap();
+        let text = to_mjcf(&tree, &[]).unwrap();
         let doc = roxmltree::Document::parse(&text).unwrap();
         for link in &tree.links {
             let body = doc

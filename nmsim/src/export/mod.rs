@@ -8,7 +8,7 @@
 pub mod mjcf;
 pub mod urdf;
 
-use runtime::tree::{Mat3, Tree};
+use runtime::tree::{Mat3, Tree, Vec3};
 use std::fmt::Write as _;
 
 /// Errors that make a tree impossible to export faithfully.
@@ -39,11 +39,29 @@ pub enum Format {
     Mjcf,
 }
 
-/// Write `tree` in `format`.
-pub fn export(tree: &Tree, format: Format) -> Result<String, ExportError> {
+/// A muscle's path for the exporters: points fixed in tree links, in path order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MusclePath {
+    pub name: String,
+    pub points: Vec<PathSite>,
+}
+
+/// One point of a [`MusclePath`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathSite {
+    /// Tree link the point is fixed in.
+    pub link: usize,
+    /// Position in the link's frame (m).
+    pub position: Vec3,
+    /// Coordinate index and range (degrees) outside which the point is skipped.
+    pub active_when: Option<(usize, [f64; 2])>,
+}
+
+/// Write `tree` (and, in MJCF, the muscle paths `muscles`) in `format`.
+pub fn export(tree: &Tree, muscles: &[MusclePath], format: Format) -> Result<String, ExportError> {
     match format {
         Format::Urdf => urdf::to_urdf(tree),
-        Format::Mjcf => mjcf::to_mjcf(tree),
+        Format::Mjcf => mjcf::to_mjcf(tree, muscles),
     }
 }
 
