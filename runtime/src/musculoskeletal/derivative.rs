@@ -249,9 +249,8 @@ impl<'a> MusculoskeletalOde<'a> {
             &mut out.forcing,
         );
         let parents = sys.coordinate_parents();
-        ltdl_factor(&mut self.factor, n, parents).map_err(|e| {
-            OdeError::new(format!("model `{}` at t = {t} s: {e}", sys.name()))
-        })?;
+        ltdl_factor(&mut self.factor, n, parents)
+            .map_err(|e| OdeError::new(format!("model `{}` at t = {t} s: {e}", sys.name())))?;
         out.udot.copy_from_slice(&out.forcing);
         ltdl_solve(&self.factor, n, parents, &mut out.udot);
         sys.coordinate_rates(state.q, state.u, &mut self.qdot);

@@ -3,7 +3,7 @@
 
 use std::ops::ControlFlow;
 
-use crate::integrate::{DormandPrince, IntegrateError, IntegrationStats};
+use crate::integrate::{DormandPrince, IntegrateError, IntegrationStats, Ode};
 use crate::tree::Vec3;
 
 use super::derivative::{MusculoskeletalOde, Outputs};
@@ -42,27 +42,59 @@ impl Default for SimulationSettings {
 pub enum SimulationError {
     #[error("invalid simulation settings: {0}")]
     Invalid(String),
-    /// Every retry of the step after `t` gave non-finite values in `variables`.
+    /// Every retry of the step after `t` gave non-finite values in `variables`. Within a step
+    /// a NaN spreads through the coupled equations, so `fastest` also names the variables
+    /// changing fastest at the last good state (see [`SimulationError::Failed`]).
     #[error(
-        "simulation of `{model}` diverged after t = {t} s: non-finite {} in the next step",
-        .variables.join(", ")
+        "simulation of `{model}` diverged after t = {t} s: non-finite {} in the next step{}",
+        list_variables(.variables),
+        fastest_note(.fastest)
     )]
     Diverged {
         model: String,
         t: f64,
         variables: Vec<String>,
+        fastest: Vec<String>,
     },
     /// The integrator gave up at `t` for another reason (step size underflow, too many steps,
-    /// a model error).
-    #[error("simulation of `{model}` stopped at t = {t} s: {message}")]
+    /// a model error). `fastest` names the state variables changing fastest at the last good
+    /// state, relative to the tolerances: where a blow-up that has not yet overflowed, or a
+    /// stiff component, is.
+    #[error(
+        "simulation of `{model}` stopped at t = {t} s: {message}{}",
+        fastest_note(.fastest)
+    )]
     Failed {
         model: String,
         t: f64,
         message: String,
+        fastest: Vec<String>,
     },
     /// The output callback asked to stop (for example, it could not write).
     #[error("simulation of `{model}` stopped by its output at t = {t} s")]
     Stopped { model: String, t: f64 },
+}
+
+/// At most eight names, then how many more.
+fn list_variables(names: &[String]) -> String {
+    const SHOWN: usize = 8;
+    if names.len() <= SHOWN {
+        names.join(", ")
+    } else {
+        format!(
+            "{} and {} more state variables",
+            names[..SHOWN].join(", "),
+            names.len() - SHOWN
+        )
+    }
+}
+
+fn fastest_note(fastest: &[String]) -> String {
+    if fastest.is_empty() {
+        String::new()
+    } else {
+        format!("; fastest-changing state variables: {}", fastest.join(", "))
+    }
 }
 
 impl SimulationError {
@@ -161,22 +193,21 @@ pub fn simulate(
     dp.atol = settings.atol;
     dp.h_max = Some(settings.h_max.unwrap_or(settings.output_step));
     let mut stats = SimulationStats::default();
-    let failed = |t: f64, e: IntegrateError| match e {
+    let failed = |ode: &mut MusculoskeletalOde<'_>, x: &[f64], e: IntegrateError| match e {
         IntegrateError::NonFinite { t, indices } => SimulationError::Diverged {
             model: model.clone(),
             t,
             variables: name_indices(sys, &indices),
+            fastest: fastest_variables(ode, t, x, settings, 3),
         },
         IntegrateError::InvalidInput { message } => SimulationError::Invalid(message),
-        other => SimulationError::Failed {
+        IntegrateError::StepSizeUnderflow { t, .. }
+        | IntegrateError::Ode { t, .. }
+        | IntegrateError::TooManySteps { t, .. } => SimulationError::Failed {
             model: model.clone(),
-            t: match &other {
-                IntegrateError::StepSizeUnderflow { t, .. }
-                | IntegrateError::Ode { t, .. }
-                | IntegrateError::TooManySteps { t, .. } => *t,
-                _ => t,
-            },
-            message: other.to_string(),
+            t,
+            message: e.to_string(),
+            fastest: fastest_variables(ode, t, x, settings, 3),
         },
     };
     let mut deliver = |ode: &mut MusculoskeletalOde<'_>,
@@ -188,6 +219,7 @@ pub fn simulate(
             model: model.clone(),
             t,
             message: e.to_string(),
+            fastest: Vec::new(),
         })?;
         stats.outputs += 1;
         stats.t_end = t;
@@ -204,6 +236,7 @@ pub fn simulate(
             model: model.clone(),
             t: 0.0,
             variables: name_indices(sys, &[i]),
+            fastest: Vec::new(),
         });
     }
     deliver(ode, 0.0, x, &mut stats)?;
@@ -211,7 +244,7 @@ pub fn simulate(
         let (t0, t1) = (w[0], w[1]);
         let step: IntegrationStats = dp
             .integrate(ode, t0, t1, x, &mut |_, _| ControlFlow::Continue(()))
-            .map_err(|e| failed(t0, e))?;
+            .map_err(|e| failed(ode, x, e))?;
         stats.accepted += step.accepted;
         stats.rejected += step.rejected;
         stats.evaluations += step.evaluations;
@@ -221,6 +254,30 @@ pub fn simulate(
         deliver(ode, t1, x, &mut stats)?;
     }
     Ok(stats)
+}
+
+/// The names of the `count` state variables with the largest rates relative to the error
+/// weights `atol + rtol·|x|`, at `(t, x)`; empty if the derivative cannot be evaluated there.
+pub fn fastest_variables(
+    ode: &mut MusculoskeletalOde<'_>,
+    t: f64,
+    x: &[f64],
+    settings: &SimulationSettings,
+    count: usize,
+) -> Vec<String> {
+    let mut dx = vec![0.0; x.len()];
+    if ode.derivative(t, x, &mut dx).is_err() {
+        return Vec::new();
+    }
+    let mut rates: Vec<(usize, f64)> = dx
+        .iter()
+        .zip(x)
+        .enumerate()
+        .map(|(i, (d, v))| (i, d.abs() / (settings.atol + settings.rtol * v.abs())))
+        .collect();
+    rates.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let indices: Vec<usize> = rates.iter().take(count).map(|r| r.0).collect();
+    name_indices(ode.system(), &indices)
 }
 
 /// A simulation kept in memory: times, states, tendon forces, stimulation and contact forces at
@@ -259,7 +316,8 @@ impl Recording {
         self.states.extend_from_slice(x);
         self.tensions.extend_from_slice(&outputs.tensions);
         self.stim.extend_from_slice(&outputs.stim);
-        self.contact_forces.extend_from_slice(&outputs.contact_forces);
+        self.contact_forces
+            .extend_from_slice(&outputs.contact_forces);
     }
 
     /// Number of outputs.

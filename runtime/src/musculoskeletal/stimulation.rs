@@ -46,7 +46,9 @@ pub struct ProfileStimulation {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ProfileMatchError {
     /// The table names a muscle the model does not have.
-    #[error("{source_name}: model `{model}` has no muscle `{muscle}`; its muscles are {available}")]
+    #[error(
+        "{source_name}: model `{model}` has no muscle `{muscle}`; its muscles are {available}"
+    )]
     UnknownMuscle {
         source_name: String,
         model: String,
