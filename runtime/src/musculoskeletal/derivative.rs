@@ -4,7 +4,6 @@
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::{Ode, OdeError};
 use crate::muscle::{evaluate, MuscleOutput, MuscleParams, MuscleState};
-use crate::solve::{ltdl_factor, ltdl_solve};
 use crate::system::System;
 use crate::tree::Vec3;
 
@@ -40,8 +39,6 @@ pub struct Outputs {
     pub support: Vec<f64>,
     /// Total generalised force passed to the forcing: passive + support + external, `n_q`.
     pub tau: Vec<f64>,
-    /// Right-hand side `F` of `M u' = F`, muscle tensions included, `n_q`.
-    pub forcing: Vec<f64>,
     /// Accelerations `u'`, `n_q`.
     pub udot: Vec<f64>,
 }
@@ -62,7 +59,6 @@ impl Outputs {
             passive_moments: vec![0.0; sys.passive_moments().len()],
             support: vec![0.0; n],
             tau: vec![0.0; n],
-            forcing: vec![0.0; n],
             udot: vec![0.0; n],
         }
     }
@@ -95,13 +91,15 @@ impl Outputs {
 ///    no force (the muscles act through [`System::forcing_with_tensions`]);
 /// 5. passive joint moments ([`System::passive_moments`]), the support and the external
 ///    generalised forces, summed into `tau`;
-/// 6. mass matrix and [`System::forcing_with_tensions`], `M u' = F` solved with the
-///    tree-sparse `LᵀDL` factorisation, and `q' = G(q, u)`.
+/// 6. `u' = M⁻¹ F` with the muscle tensions in `F` ([`System::accelerations`], the generated
+///    models' fused pass of mass matrix, forcing and tree-sparse solve), and `q' = G(q, u)`.
 ///
 /// A state with a non-finite component gets an all-NaN derivative rather than an error, so
 /// adaptive integrators see the blow-up as what it is (and retry with smaller steps before
-/// naming the components); a mass matrix that is not positive definite at a finite state is
-/// an [`OdeError`]. Nothing allocates after [`MusculoskeletalOde::new`].
+/// naming the components). A mass matrix that is not positive definite also gives non-finite
+/// accelerations (that is [`System::accelerations`]'s contract), reported the same way.
+/// Nothing allocates after [`MusculoskeletalOde::new`] (given a model whose `accelerations`
+/// does not).
 pub struct MusculoskeletalOde<'a> {
     sys: &'a dyn System,
     layout: StateLayout,
@@ -115,7 +113,6 @@ pub struct MusculoskeletalOde<'a> {
     pub external_tau: Vec<f64>,
     outputs: Outputs,
     point_forces: Vec<Vec3>,
-    factor: Vec<f64>,
     qdot: Vec<f64>,
     scratch: Vec<f64>,
 }
@@ -142,7 +139,6 @@ impl<'a> MusculoskeletalOde<'a> {
             external_tau: vec![0.0; n],
             outputs: Outputs::new(sys, layout),
             point_forces: vec![[0.0; 3]; sys.force_points().len()],
-            factor: vec![0.0; n * n],
             qdot: vec![0.0; n],
             scratch: vec![0.0; layout.dim()],
         }
@@ -238,21 +234,16 @@ impl<'a> MusculoskeletalOde<'a> {
             *t += s;
         }
 
-        // 6: equations of motion.
-        sys.mass_matrix(state.q, &mut self.factor);
-        sys.forcing_with_tensions(
+        // 6: equations of motion, in the model's fused pass (mass matrix, forcing with the
+        // tensions, tree-sparse solve).
+        sys.accelerations(
             state.q,
             state.u,
             &out.tau,
             &self.point_forces,
             &out.tensions,
-            &mut out.forcing,
+            &mut out.udot,
         );
-        let parents = sys.coordinate_parents();
-        ltdl_factor(&mut self.factor, n, parents)
-            .map_err(|e| OdeError::new(format!("model `{}` at t = {t} s: {e}", sys.name())))?;
-        out.udot.copy_from_slice(&out.forcing);
-        ltdl_solve(&self.factor, n, parents, &mut out.udot);
         sys.coordinate_rates(state.q, state.u, &mut self.qdot);
         dq_du[..n].copy_from_slice(&self.qdot);
         dq_du[n..].copy_from_slice(&out.udot);

@@ -398,6 +398,26 @@ impl System for Leg {
             f[4] = f64::NAN;
         }
     }
+    /// Dense `M⁻¹ F` with stack buffers (the trait's default is generic over the size).
+    fn accelerations(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[Vec3],
+        tensions: &[f64],
+        udot: &mut [f64],
+    ) {
+        let n = COORDINATES.len();
+        let mut m = [0.0; MAX_Q * MAX_Q];
+        self.mass_matrix(q, &mut m[..n * n]);
+        self.forcing_with_tensions(q, u, tau, point_forces, tensions, udot);
+        if runtime::solve::ltdl_factor(&mut m[..n * n], n, self.parents).is_ok() {
+            runtime::solve::ltdl_solve(&m[..n * n], n, self.parents, udot);
+        } else {
+            udot.fill(f64::NAN);
+        }
+    }
     fn contact_points(&self) -> &'static [usize] {
         self.contacts
     }
