@@ -3,6 +3,8 @@
 //! stimulated run without NaN, quiet standing on a support that does not carry weight, and
 //! divergence reported by variable name.
 
+#![allow(clippy::needless_range_loop)]
+
 mod musculoskeletal_leg;
 
 use std::ops::ControlFlow;

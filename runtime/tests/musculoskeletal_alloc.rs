@@ -1,6 +1,8 @@
 //! The musculoskeletal derivative and a simulation step do not allocate after set-up, counted
 //! with a global allocator, on the hand-made leg of `musculoskeletal_leg`.
 
+#![allow(clippy::needless_range_loop)]
+
 mod musculoskeletal_leg;
 
 use std::alloc::{GlobalAlloc, Layout, System as SystemAllocator};

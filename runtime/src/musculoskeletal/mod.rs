@@ -23,8 +23,8 @@ pub mod support;
 
 pub use derivative::{MusculoskeletalOde, Outputs};
 pub use simulate::{
-    fastest_variables, output_times, simulate, Recording, SimulationError, SimulationSettings,
-    SimulationStats,
+    fastest_variables, output_times, simulate, OutputCallback, Recording, SimulationError,
+    SimulationSettings, SimulationStats,
 };
 pub use state::{
     initial_fibre_length, initial_state, name_indices, state_names, InitialState,

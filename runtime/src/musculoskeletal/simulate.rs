@@ -169,6 +169,9 @@ pub fn output_times(settings: &SimulationSettings) -> Vec<f64> {
     times
 }
 
+/// What [`simulate`] calls at every output time: `(t, x, outputs)`; `Break` stops it.
+pub type OutputCallback<'c> = dyn FnMut(f64, &[f64], &Outputs) -> ControlFlow<()> + 'c;
+
 /// Integrate `ode` from the state `x` at t = 0 to `settings.duration` with Dormand-Prince,
 /// calling `on_output(t, x, outputs)` at every output time (`t = 0` first), with the outputs
 /// evaluated at that state. The integration restarts at each output time (continuing with the
@@ -180,7 +183,7 @@ pub fn simulate(
     ode: &mut MusculoskeletalOde<'_>,
     x: &mut [f64],
     settings: &SimulationSettings,
-    on_output: &mut dyn FnMut(f64, &[f64], &Outputs) -> ControlFlow<()>,
+    on_output: &mut OutputCallback<'_>,
 ) -> Result<SimulationStats, SimulationError> {
     check(settings)?;
     let sys = ode.system();
