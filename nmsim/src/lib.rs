@@ -1,6 +1,7 @@
 //! The `nmsim` command-line program's library: model lookup ([`models`]), state files
 //! ([`state`]), the `.sto` writer ([`sto`]), the URDF and MJCF exporters ([`export`]), and one
-//! module per subcommand ([`commands`]).
+//! module per subcommand ([`commands`]), with the trunk commands from the `trunk` crate
+//! ([`trunk_cli`]).
 
 pub mod commands;
 pub mod export;
@@ -9,3 +10,4 @@ pub mod state;
 pub mod sto;
 #[cfg(test)]
 mod testing;
+pub mod trunk_cli;

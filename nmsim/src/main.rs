@@ -5,6 +5,7 @@
 
 use clap::{Parser, Subcommand};
 use nmsim::commands::{eval, export, list, simulate};
+use nmsim::trunk_cli;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -30,17 +31,24 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Write a model's kinematic tree as URDF or MJCF, one joint per coordinate.
     Export(export::ExportArgs),
+    /// Trunk kinematics (thesis chapters 2 to 4): synthetic trunks, deformation, LRB fits, AICc.
+    Trunk(trunk_cli::TrunkArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let mut stdout = std::io::stdout().lock();
-    let result = match &cli.command {
-        Command::List(args) => list::run(args, &mut stdout),
-        Command::Eval(args) => eval::run_eval(args, &mut stdout),
-        Command::Inverse(args) => eval::run_inverse(args, &mut stdout),
-        Command::Simulate(args) => simulate::run(args, &mut stdout),
-        Command::Export(args) => export::run(args, &mut stdout),
+    let result = match cli.command {
+        Command::List(args) => list::run(&args, &mut stdout),
+        Command::Eval(args) => eval::run_eval(&args, &mut stdout),
+        Command::Inverse(args) => eval::run_inverse(&args, &mut stdout),
+        Command::Simulate(args) => simulate::run(&args, &mut stdout),
+        Command::Export(args) => export::run(&args, &mut stdout),
+        Command::Trunk(args) => {
+            // The trunk commands print to standard output themselves.
+            drop(stdout);
+            trunk_cli::run(args).map_err(|e| anyhow::anyhow!("{e}"))
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

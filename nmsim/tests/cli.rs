@@ -505,3 +505,38 @@ fn a_diverging_simulation_names_the_variables_and_keeps_the_rows_computed() {
     assert_eq!(last.len(), 1 + 2 * n);
     assert!(last.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn trunk_commands_are_wired_in() {
+    let dir = scratch("trunk");
+    let trial = dir.join("t.trc");
+    let output = nmsim(&[
+        "trunk",
+        "synth",
+        "--truth",
+        "M2",
+        "--frames",
+        "50",
+        "--seed",
+        "3",
+        "--out",
+        trial.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stdout(&output).starts_with("wrote "), "{}", stdout(&output));
+    let text = std::fs::read_to_string(&trial).unwrap();
+    assert!(
+        text.starts_with("PathFileType"),
+        "{}",
+        &text[..text.len().min(200)]
+    );
+    let missing = dir.join("missing.trc");
+    let message = failure(&nmsim(&[
+        "trunk",
+        "fit",
+        missing.to_str().unwrap(),
+        "--models",
+        "M1",
+    ]));
+    assert!(message.contains("missing.trc"), "{message}");
+}
