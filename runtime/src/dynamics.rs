@@ -20,6 +20,8 @@ pub struct Data {
     pub tau: Vec<f64>,
     /// Input: ground-frame forces at the system's force points, `n_force_points`.
     pub point_forces: Vec<Vec3>,
+    /// Input: muscle tensions (N), `n_muscles`; zero for a passive simulation.
+    pub tensions: Vec<f64>,
     /// Stage output: mass matrix, row-major `n_q × n_q`.
     pub mass_matrix: Vec<f64>,
     /// Stage output: right-hand side `F` of `M u' = F`, `n_q`.
@@ -42,6 +44,7 @@ impl Data {
             u: vec![0.0; n],
             tau: vec![0.0; n],
             point_forces: vec![[0.0; 3]; sys.force_points().len()],
+            tensions: vec![0.0; sys.muscle_names().len()],
             mass_matrix: vec![0.0; n * n],
             forcing: vec![0.0; n],
             udot: vec![0.0; n],
@@ -118,11 +121,20 @@ impl Ode for PassiveOde<'_> {
 
     fn derivative(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), OdeError> {
         let n = self.data.n_q;
-        self.data.set_state(x);
-        forward_dynamics(self.sys, self.data)
-            .map_err(|e| OdeError::new(format!("model `{}` at t = {t}: {e}", self.sys.name())))?;
-        dxdt[..n].copy_from_slice(&self.data.qdot);
-        dxdt[n..].copy_from_slice(&self.data.udot);
+        let (q, u) = x.split_at(n);
+        let (qdot, udot) = dxdt.split_at_mut(n);
+        self.sys.coordinate_rates(q, u, qdot);
+        // The fused path: mass matrix, forcing and the tree-sparse solve in one pass.
+        let data = &*self.data;
+        self.sys
+            .accelerations(q, u, &data.tau, &data.point_forces, &data.tensions, udot);
+        if let Some(i) = udot.iter().position(|a| !a.is_finite()) {
+            return Err(OdeError::new(format!(
+                "model `{}` at t = {t}: acceleration of `{}` is not finite: the mass matrix is not positive definite there (a singular configuration) or the state is not finite",
+                self.sys.name(),
+                self.sys.coordinate_names()[i]
+            )));
+        }
         Ok(())
     }
 }

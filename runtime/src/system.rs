@@ -134,8 +134,9 @@ pub trait System: Sync {
     }
     /// Accelerations `u' = M⁻¹ F` for the given inputs and muscle tensions, without keeping
     /// `M` or `F`. Generated models do it in one unrolled pass; this default (for hand-written
-    /// systems) allocates and uses [`crate::solve`]. A mass matrix that is not positive
-    /// definite gives non-finite accelerations.
+    /// systems) uses [`crate::solve`] with a stack buffer for up to 48 coordinates (and
+    /// allocates beyond). A mass matrix that is not positive definite gives non-finite
+    /// accelerations.
     fn accelerations(
         &self,
         q: &[f64],
@@ -145,13 +146,21 @@ pub trait System: Sync {
         tensions: &[f64],
         udot: &mut [f64],
     ) {
+        const STACK: usize = 48;
         let n = self.n_q();
-        let mut m = vec![0.0; n * n];
-        self.mass_matrix(q, &mut m);
+        let mut stack = [0.0; STACK * STACK];
+        let mut heap = Vec::new();
+        let m: &mut [f64] = if n <= STACK {
+            &mut stack[..n * n]
+        } else {
+            heap.resize(n * n, 0.0);
+            &mut heap
+        };
+        self.mass_matrix(q, m);
         self.forcing_with_tensions(q, u, tau, point_forces, tensions, udot);
         let parents = self.coordinate_parents();
-        if crate::solve::ltdl_factor(&mut m, n, parents).is_ok() {
-            crate::solve::ltdl_solve(&m, n, parents, udot);
+        if crate::solve::ltdl_factor(m, n, parents).is_ok() {
+            crate::solve::ltdl_solve(m, n, parents, udot);
         } else {
             udot.fill(f64::NAN);
         }
