@@ -4,7 +4,7 @@
 //! speeds against moment arms, via points switching exactly at their range limits.
 
 use integration_tests::{random_state, relative_difference, workspace_root};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use runtime::elements::ForceElements;
 use runtime::rbd::{self, RbdWorkspace};

@@ -7,6 +7,7 @@
 mod bench;
 mod codegen;
 mod crosscheck;
+mod crosscheck_osim;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -46,9 +47,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Cmd::Codegen { check } => codegen::run(check).map(|reports| {
             for r in reports {
+                let ops: usize = r.operations.iter().map(|(_, c)| c).sum();
                 eprintln!(
-                    "{:<20} {:>8.3} s {:>7} lines  {}",
-                    r.name, r.seconds, r.lines, r.source_file
+                    "{:<20} {:>8.3} s {:>7} lines {:>7} operations  {}",
+                    r.name, r.seconds, r.lines, ops, r.source_file
                 );
             }
         }),

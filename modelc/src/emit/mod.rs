@@ -92,16 +92,13 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let coordinate_names = tree.coordinates.iter().map(|s| s.as_str());
     let body_names = tree.bodies.iter().map(|b| b.name.as_str());
     let point_names = tree.points.iter().map(|p| p.name.as_str());
-    let parents = eqs
-        .coordinate_parents
-        .iter()
-        .map(|p| match *p {
-            Some(i) => {
-                let i = int(i);
-                quote!(Some(#i))
-            }
-            None => quote!(None),
-        });
+    let parents = eqs.coordinate_parents.iter().map(|p| match *p {
+        Some(i) => {
+            let i = int(i);
+            quote!(Some(#i))
+        }
+        None => quote!(None),
+    });
     let total_mass = float(tree.total_mass());
     let struct_name = format_ident!("{}", camel_case(&origin.name));
     let model_name = &origin.name;

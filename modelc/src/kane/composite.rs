@@ -111,7 +111,9 @@ pub fn equations(
     }
 
     for (l, sums) in ground_sums.iter().enumerate() {
-        let Some((f_sum, m_sum)) = *sums else { continue };
+        let Some((f_sum, m_sum)) = *sums else {
+            continue;
+        };
         let k = &links[l];
         // Moment about the link origin o: M_o = M_0 − o × F.
         let o_x_f = g.cross(k.origin, f_sum);

@@ -2,6 +2,12 @@
 //! combined (numerically, at compile time) into the frame of the group's moving link.
 
 use super::Group;
+
+/// The moving link (or ground) a link is rigidly attached to, with the fixed rotation and
+/// translation from the link's frame to that link's frame.
+type Anchor = (Option<usize>, [[f64; 3]; 3], [f64; 3]);
+/// A massive link of a group: mass, COM and inertia about the COM, in the anchor frame.
+type Member = (f64, [f64; 3], [[f64; 3]; 3]);
 use runtime::tree::Tree;
 
 /// Combines the mass of links welded together into groups, one per moving link that carries
@@ -10,8 +16,7 @@ pub fn rigid_groups(tree: &Tree) -> Vec<Group> {
     use runtime::tree::LinkJoint;
     // For each link: the moving link (or ground) it is rigidly attached to, and the fixed
     // transform from the link's frame to that link's frame.
-    let mut anchor: Vec<(Option<usize>, [[f64; 3]; 3], [f64; 3])> =
-        Vec::with_capacity(tree.links.len());
+    let mut anchor: Vec<Anchor> = Vec::with_capacity(tree.links.len());
     for (i, link) in tree.links.iter().enumerate() {
         let moving = !matches!(link.joint, LinkJoint::Fixed);
         if moving {
@@ -30,7 +35,7 @@ pub fn rigid_groups(tree: &Tree) -> Vec<Group> {
     // Members of each group (in link order): (mass, COM and inertia about the COM, both in the
     // anchor frame).
     let mut order: Vec<Option<usize>> = Vec::new();
-    let mut members: Vec<Vec<(f64, [f64; 3], [[f64; 3]; 3])>> = Vec::new();
+    let mut members: Vec<Vec<Member>> = Vec::new();
     for (i, link) in tree.links.iter().enumerate() {
         if link.mass <= 0.0 {
             continue;

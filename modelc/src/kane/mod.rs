@@ -358,7 +358,9 @@ fn group_terms(g: &mut Graph, group: &Group, links: &[LinkKinematics]) -> GroupT
 pub fn coordinate_parents(tree: &Tree) -> Vec<Option<usize>> {
     (0..tree.n_q())
         .map(|k| {
-            let mut link = tree.link_of_coordinate(k).and_then(|l| tree.links[l].parent);
+            let mut link = tree
+                .link_of_coordinate(k)
+                .and_then(|l| tree.links[l].parent);
             while let Some(l) = link {
                 if let Some(c) = tree.links[l].joint.coordinate() {
                     return Some(c);

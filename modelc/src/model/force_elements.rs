@@ -457,21 +457,20 @@ pub(super) fn resolve(
             }
             found
         });
-        match (coordinate, decl.constants) {
-            (Some(coordinate), Some([k0, k1, k2, k3, k4, theta, phi, damping])) => {
-                passive.push(Passive {
-                    coordinate,
-                    k0,
-                    k1,
-                    k2,
-                    k3,
-                    k4,
-                    theta,
-                    phi,
-                    damping,
-                })
-            }
-            _ => {}
+        if let (Some(coordinate), Some([k0, k1, k2, k3, k4, theta, phi, damping])) =
+            (coordinate, decl.constants)
+        {
+            passive.push(Passive {
+                coordinate,
+                k0,
+                k1,
+                k2,
+                k3,
+                k4,
+                theta,
+                phi,
+                damping,
+            })
         }
     }
     Some(Resolved {
