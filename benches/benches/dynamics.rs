@@ -6,7 +6,7 @@
 //! * `solve`: the tree-sparse `LᵀDL` factorisation and solve of `M u' = F` (from a copy of M);
 //! * `forward_dynamics`: `runtime::dynamics::forward_dynamics` (M, F, q', factor, solve);
 //! * `direct_forward_dynamics`: the same with the fixed-array functions of the generated module
-//!   and stack buffers, without the trait.
+//!   and stack buffers, without the trait (no muscle tensions, as through the trait).
 //!
 //! Run through `cargo xtask bench`, which reads the results from `$CRITERION_HOME`.
 
@@ -86,6 +86,7 @@ macro_rules! direct_path {
         let u: [f64; g::N_Q] = *runtime::system::fixed(&state.u);
         let tau: [f64; g::N_Q] = *runtime::system::fixed(&state.tau);
         let point_forces = [[0.0; 3]; g::N_FORCE_POINTS];
+        let tensions = [0.0; g::N_MUSCLES];
         let mut m = [0.0; g::N_Q * g::N_Q];
         let mut f = [0.0; g::N_Q];
         let mut step = || -> [f64; g::N_Q] {
@@ -95,6 +96,7 @@ macro_rules! direct_path {
                 black_box(&u),
                 black_box(&tau),
                 &point_forces,
+                &tensions,
                 &mut f,
             );
             if let Err(e) = ltdl_factor(&mut m, g::N_Q, &g::COORDINATE_PARENTS) {

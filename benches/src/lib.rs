@@ -36,6 +36,51 @@ pub fn bench_state(sys: &dyn System) -> Result<Data, String> {
     Ok(data)
 }
 
+/// `n` random states of `sys` (the distribution of [`bench_state`], another stream), for
+/// timings that cycle over states as the peer programs do.
+pub fn random_states(sys: &dyn System, n: usize) -> Vec<Data> {
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED + 1);
+    (0..n)
+        .map(|_| {
+            let mut data = Data::new(sys);
+            for x in data.q.iter_mut().chain(data.u.iter_mut()) {
+                *x = rng.gen_range(-1.0..=1.0);
+            }
+            for t in &mut data.tau {
+                *t = rng.gen_range(-10.0..=10.0);
+            }
+            data
+        })
+        .collect()
+}
+
+/// The peer programs' timing method: calls `f(0), f(1), ...` in runs of about `seconds`,
+/// and returns the median over `runs` runs of the mean time per call (ns).
+pub fn time_ns(mut f: impl FnMut(usize), seconds: f64, runs: usize) -> f64 {
+    use std::time::Instant;
+    // Calibrate the iterations per run.
+    let mut iters = 16usize;
+    loop {
+        let start = Instant::now();
+        (0..iters).for_each(&mut f);
+        let dt = start.elapsed().as_secs_f64();
+        if dt > seconds / 4.0 || iters > 1 << 26 {
+            iters = ((iters as f64 * seconds / dt.max(1e-9)) as usize).max(16);
+            break;
+        }
+        iters *= 4;
+    }
+    let mut per_call: Vec<f64> = (0..runs.max(1))
+        .map(|_| {
+            let start = Instant::now();
+            (0..iters).for_each(&mut f);
+            start.elapsed().as_secs_f64() * 1e9 / iters as f64
+        })
+        .collect();
+    per_call.sort_by(f64::total_cmp);
+    per_call[per_call.len() / 2]
+}
+
 /// The probe's state file: one line per coordinate, `name q u tau udot`, full precision.
 pub fn state_file(sys: &dyn System, data: &Data) -> String {
     let mut s = String::new();
@@ -93,5 +138,24 @@ mod tests {
             assert_eq!(first[0], sys.coordinate_names()[0]);
             assert_eq!(first[1].parse::<f64>().unwrap(), a.q[0]);
         }
+    }
+
+    #[test]
+    fn timing_calls_the_function_and_is_positive() {
+        let mut calls = 0usize;
+        let t = time_ns(
+            |i| {
+                calls += 1;
+                std::hint::black_box(i);
+            },
+            0.001,
+            3,
+        );
+        assert!(t > 0.0 && t.is_finite());
+        assert!(calls >= 16 * 4);
+        let sys = generated::systems()[0];
+        let states = random_states(sys, 4);
+        assert_eq!(states.len(), 4);
+        assert_ne!(states[0].q, states[1].q);
     }
 }

@@ -108,7 +108,19 @@ impl Check {
 struct Peers {
     pinocchio: Option<Result<PinTimes, String>>,
     mujoco: Option<Result<MjTimes, String>>,
+    /// Ours timed by the probe with the peers' method, between the peers' runs.
+    ours: Option<Result<OursTimed, String>>,
 }
+
+/// Our times (ns per call) with the peers' method.
+struct OursTimed {
+    mass_matrix: f64,
+    forcing: f64,
+    forward_dynamics: f64,
+}
+
+/// Number of rounds (ours, Pinocchio, MuJoCo) per model; each time is the best round's.
+const ROUNDS: usize = 2;
 
 /// Clean build times of `generated/` (s).
 struct BuildTime {
@@ -328,14 +340,18 @@ fn time_modelc(root: &Path, path: &Path) -> Result<ModelcTiming, String> {
     let (again, _) = best_of(runs - 1, || modelc::compile(&source, &rel));
     let compile_s = first.min(again);
 
+    // The stages of `modelc::compile`, one by one.
     let (parse_s, parsed) = best_of(runs, || {
         modelc::model::parse(&source, &rel).map(|m| {
             let tree = m.tree();
-            (m, tree)
+            let elements = m.force_elements(&tree);
+            (m, tree, elements)
         })
     });
-    let (model, tree) = parsed.map_err(|d| d.to_string())?;
-    let (derive_s, equations) = best_of(runs, || modelc::kane::derive(&tree));
+    let (model, tree, elements) = parsed.map_err(|d| d.to_string())?;
+    let (derive_s, equations) = best_of(runs, || {
+        modelc::kane::derive_model(&tree, &elements, modelc::kane::Formulation::Composite)
+    });
     let origin = modelc::emit::Origin {
         name: model.name().to_string(),
         source_file: rel.clone(),
@@ -501,7 +517,10 @@ fn compile_cached(src: &Path, out: &Path, args: &[String]) -> Result<(), String>
     if out.exists() && std::fs::read_to_string(&stamp).ok().as_deref() == Some(key.as_str()) {
         return Ok(());
     }
-    eprintln!("compiling {} (Pinocchio's takes minutes)", src.display());
+    eprintln!(
+        "compiling {} (minutes for the Pinocchio program)",
+        src.display()
+    );
     output_of(
         Command::new("g++").args(args),
         &format!("g++ {}", src.display()),
@@ -549,50 +568,103 @@ fn run_peers(
         Err(e) => {
             return Peers {
                 pinocchio: Some(Err(e.clone())),
-                mujoco: Some(Err(e)),
+                mujoco: Some(Err(e.clone())),
+                ours: Some(Err(e)),
             }
         }
     };
     let g = timing.gravity;
-    let pinocchio = output_of(
-        Command::new(&setup.pinocchio_bench)
-            .arg(&files[0])
-            .args([g[0], g[1], g[2]].map(|x| format!("{x:e}")))
-            .arg(&state),
-        "pinocchio_bench",
-    )
-    .and_then(|out| {
-        let kv = key_values(&out);
-        Ok(PinTimes {
-            aba: number(&kv, "aba_ns")?,
-            crba: number(&kv, "crba_ns")?,
-            rnea: number(&kv, "rnea_ns")?,
-            check: check(&kv)?,
+    let run_pinocchio = || {
+        output_of(
+            Command::new(&setup.pinocchio_bench)
+                .arg(&files[0])
+                .args([g[0], g[1], g[2]].map(|x| format!("{x:e}")))
+                .arg(&state),
+            "pinocchio_bench",
+        )
+        .and_then(|out| {
+            let kv = key_values(&out);
+            Ok(PinTimes {
+                aba: number(&kv, "aba_ns")?,
+                crba: number(&kv, "crba_ns")?,
+                rnea: number(&kv, "rnea_ns")?,
+                check: check(&kv)?,
+            })
         })
-    });
-    let mujoco = output_of(
-        Command::new(&setup.mujoco_bench).arg(&files[1]).arg(&state),
-        "mujoco_bench",
-    )
-    .and_then(|out| {
-        let kv = key_values(&out);
-        Ok(MjTimes {
-            forward: number(&kv, "forward_ns")?,
-            check: check(&kv)?,
+    };
+    let run_mujoco = || {
+        output_of(
+            Command::new(&setup.mujoco_bench).arg(&files[1]).arg(&state),
+            "mujoco_bench",
+        )
+        .and_then(|out| {
+            let kv = key_values(&out);
+            Ok(MjTimes {
+                forward: number(&kv, "forward_ns")?,
+                check: check(&kv)?,
+            })
         })
-    });
-    for (peer, r) in [
-        ("pinocchio", pinocchio.as_ref().err()),
-        ("mujoco", mujoco.as_ref().err()),
+    };
+    let run_ours = || {
+        output_of(Command::new(probe).args(["--time", name]), "probe --time").and_then(|out| {
+            let kv = key_values(&out);
+            Ok(OursTimed {
+                mass_matrix: number(&kv, "mass_matrix_ns")?,
+                forcing: number(&kv, "forcing_ns")?,
+                forward_dynamics: number(&kv, "forward_dynamics_ns")?,
+            })
+        })
+    };
+    // Interleaved rounds, so that all three see the same load; keep each one's best round.
+    let mut peers = Peers::default();
+    for _ in 0..ROUNDS {
+        let ours = run_ours();
+        peers.ours = Some(match (peers.ours.take(), ours) {
+            (Some(Ok(a)), Ok(b)) => Ok(OursTimed {
+                mass_matrix: a.mass_matrix.min(b.mass_matrix),
+                forcing: a.forcing.min(b.forcing),
+                forward_dynamics: a.forward_dynamics.min(b.forward_dynamics),
+            }),
+            (Some(Err(e)), _) | (_, Err(e)) => Err(e),
+            (None, b) => b,
+        });
+        let pin = run_pinocchio();
+        peers.pinocchio = Some(match (peers.pinocchio.take(), pin) {
+            (Some(Ok(a)), Ok(b)) => Ok(PinTimes {
+                aba: a.aba.min(b.aba),
+                crba: a.crba.min(b.crba),
+                rnea: a.rnea.min(b.rnea),
+                check: b.check,
+            }),
+            (Some(Err(e)), _) | (_, Err(e)) => Err(e),
+            (None, b) => b,
+        });
+        let mj = run_mujoco();
+        peers.mujoco = Some(match (peers.mujoco.take(), mj) {
+            (Some(Ok(a)), Ok(b)) => Ok(MjTimes {
+                forward: a.forward.min(b.forward),
+                check: b.check,
+            }),
+            (Some(Err(e)), _) | (_, Err(e)) => Err(e),
+            (None, b) => b,
+        });
+    }
+    for (what, e) in [
+        (
+            "pinocchio",
+            peers.pinocchio.as_ref().and_then(|r| r.as_ref().err()),
+        ),
+        (
+            "mujoco",
+            peers.mujoco.as_ref().and_then(|r| r.as_ref().err()),
+        ),
+        ("ours", peers.ours.as_ref().and_then(|r| r.as_ref().err())),
     ] {
-        if let Some(e) = r {
-            eprintln!("{name}: {peer}: {e}");
+        if let Some(e) = e {
+            eprintln!("{name}: {what}: {e}");
         }
     }
-    Peers {
-        pinocchio: Some(pinocchio),
-        mujoco: Some(mujoco),
-    }
+    peers
 }
 
 /// `key value` lines of a peer program's output.
@@ -621,21 +693,21 @@ fn check(kv: &BTreeMap<String, String>) -> Result<Check, String> {
 fn build_time(root: &Path, bench_dir: &Path) -> Result<BuildTime, String> {
     let dir = bench_dir.join("build-target");
     let timed = |profile: &[&str]| -> Result<f64, String> {
-        let build = |what: &str| {
+        let build = |package: &str| {
             cargo(root)
-                .args(["build", "-p", "generated", "--target-dir"])
+                .args(["build", "-p", package, "--target-dir"])
                 .arg(&dir)
                 .args(profile)
-                .status_ok(what)
+                .status_ok(&format!("cargo build -p {package}"))
         };
-        build("cargo build -p generated (dependencies)")?;
+        build("runtime")?;
         cargo(root)
             .args(["clean", "-p", "generated", "--target-dir"])
             .arg(&dir)
             .args(profile)
             .status_ok("cargo clean -p generated")?;
         let start = Instant::now();
-        build("cargo build -p generated")?;
+        build("generated")?;
         Ok(start.elapsed().as_secs_f64())
     };
     let release_s = timed(&["--release"])?;
@@ -723,12 +795,14 @@ fn render(r: &Report) -> String {
     let _ = writeln!(
         s,
         "## Forward dynamics per model\n\n\
-         Median ns per call. Ours: criterion, one fixed random state. Peers: median of 15 runs \
-         cycling over 32 random states (q, u in [-1, 1], tau in [-10, 10]). \
-         `fd` = `runtime::dynamics::forward_dynamics` through the `System` trait (M, F, q', \
-         sparse LTDL factor and solve); `direct fd` = the same from the module's fixed-array \
-         functions on the stack; `solve` = factor + solve alone; ABA, CRBA, RNEA (with zero \
-         acceleration, i.e. the bias forces) are Pinocchio's, `mj_forward` MuJoCo's.\n"
+         ns per call. *criterion*: our criterion median at one fixed random state. *peer \
+         method*: ours timed like the peers (median of 15 runs of about 50 ms, cycling over 32 \
+         random states: q, u in [-1, 1], tau in [-10, 10]), in {ROUNDS} rounds interleaved with \
+         the peers' programs, best round of each; the ratios use these, so that both sides of a \
+         ratio ran within seconds of each other. `fd` = `runtime::dynamics::forward_dynamics` \
+         through the `System` trait (M, F, q', sparse LTDL factor and solve); `direct fd` = the \
+         same from the module's fixed-array functions on the stack; `solve` = factor + solve \
+         alone (from a copy of M). RNEA is at zero acceleration (the bias forces).\n"
     );
     for model in &r.generated_models {
         let get = |stage: &str| r.ours.get(&(model.clone(), stage.to_string())).copied();
@@ -738,69 +812,96 @@ fn render(r: &Report) -> String {
             .find(|t| &t.name == model)
             .map_or(String::from("?"), |t| t.n_q.to_string());
         let _ = writeln!(s, "### {model} ({n_q} DOF)\n");
-        let _ = writeln!(s, "| ours | ns |\n|---|---:|");
-        for (label, stage) in [
-            ("mass matrix M", "mass_matrix"),
-            ("forcing F", "forcing"),
-            ("solve", "solve"),
-            ("fd", "forward_dynamics"),
-            ("direct fd", "direct_forward_dynamics"),
-        ] {
-            if let Some(x) = get(stage) {
-                let _ = writeln!(s, "| {label} | {} |", ns(x));
-            }
-        }
-        s.push('\n');
         let peers = r.peers.get(model);
-        let fd = get("forward_dynamics");
-        let direct = get("direct_forward_dynamics");
-        match peers.and_then(|p| p.pinocchio.as_ref()) {
-            Some(Ok(p)) => {
-                let _ = writeln!(s, "| Pinocchio | ns | ours / it |\n|---|---:|---|");
-                if let (Some(fd), Some(direct)) = (fd, direct) {
-                    let _ = writeln!(
-                        s,
-                        "| ABA | {} | fd {}, direct fd {} |",
-                        ns(p.aba),
-                        ratio(fd, p.aba),
-                        ratio(direct, p.aba)
-                    );
-                }
-                if let Some(m) = get("mass_matrix") {
-                    let _ = writeln!(s, "| CRBA | {} | M {} |", ns(p.crba), ratio(m, p.crba));
-                }
-                if let Some(f) = get("forcing") {
-                    let _ = writeln!(s, "| RNEA | {} | F {} |", ns(p.rnea), ratio(f, p.rnea));
-                }
-                let _ = writeln!(
-                    s,
-                    "\nPinocchio's ABA at our state: {}.\n",
-                    p.check.describe()
-                );
-            }
-            Some(Err(e)) => {
-                let _ = writeln!(s, "Pinocchio: failed: `{}`\n", first_line(e));
-            }
-            None => {}
+        let ours = peers
+            .and_then(|p| p.ours.as_ref())
+            .and_then(|o| o.as_ref().ok());
+        let pin = peers
+            .and_then(|p| p.pinocchio.as_ref())
+            .and_then(|o| o.as_ref().ok());
+        let mj = peers
+            .and_then(|p| p.mujoco.as_ref())
+            .and_then(|o| o.as_ref().ok());
+        let _ = writeln!(
+            s,
+            "| ours | criterion | peer method | peer | peer ns | ours / peer |\n\
+             |---|---:|---:|---|---:|---:|"
+        );
+        let opt = |x: Option<f64>| x.map_or(String::from("—"), ns);
+        let mut row = |label: &str, stage: &str, timed: Option<f64>, peer: Option<(&str, f64)>| {
+            let (peer_name, peer_ns, r) = match (peer, timed) {
+                (Some((p, x)), Some(t)) => (p.to_string(), ns(x), ratio(t, x)),
+                (Some((p, x)), None) => (p.to_string(), ns(x), String::from("—")),
+                _ => (String::new(), String::new(), String::new()),
+            };
+            let _ = writeln!(
+                s,
+                "| {label} | {} | {} | {peer_name} | {peer_ns} | {r} |",
+                opt(get(stage)),
+                opt(timed)
+            );
+        };
+        row(
+            "mass matrix M",
+            "mass_matrix",
+            ours.map(|o| o.mass_matrix),
+            pin.map(|p| ("Pinocchio CRBA", p.crba)),
+        );
+        row(
+            "forcing F",
+            "forcing",
+            ours.map(|o| o.forcing),
+            pin.map(|p| ("Pinocchio RNEA", p.rnea)),
+        );
+        row(
+            "fd",
+            "forward_dynamics",
+            ours.map(|o| o.forward_dynamics),
+            pin.map(|p| ("Pinocchio ABA", p.aba)),
+        );
+        row(
+            "fd",
+            "forward_dynamics",
+            ours.map(|o| o.forward_dynamics),
+            mj.map(|m| ("MuJoCo mj_forward", m.forward)),
+        );
+        row("direct fd", "direct_forward_dynamics", None, None);
+        row("solve", "solve", None, None);
+        s.push('\n');
+        let mut notes = Vec::new();
+        if let Some(p) = pin {
+            notes.push(format!(
+                "Pinocchio's ABA at our state: {}.",
+                p.check.describe()
+            ));
         }
-        match peers.and_then(|p| p.mujoco.as_ref()) {
-            Some(Ok(m)) => {
-                if let (Some(fd), Some(direct)) = (fd, direct) {
-                    let _ = writeln!(
-                        s,
-                        "MuJoCo `mj_forward`: {} ns; ours / it: fd {}, direct fd {}. \
-                         Its `qacc` at our state: {}.\n",
-                        ns(m.forward),
-                        ratio(fd, m.forward),
-                        ratio(direct, m.forward),
-                        m.check.describe()
-                    );
-                }
+        if let Some(m) = mj {
+            notes.push(format!(
+                "MuJoCo's qacc at our state: {}.",
+                m.check.describe()
+            ));
+        }
+        let errors = [
+            (
+                "Pinocchio",
+                peers.and_then(|p| p.pinocchio.as_ref()?.as_ref().err()),
+            ),
+            (
+                "MuJoCo",
+                peers.and_then(|p| p.mujoco.as_ref()?.as_ref().err()),
+            ),
+            (
+                "Ours with the peer method",
+                peers.and_then(|p| p.ours.as_ref()?.as_ref().err()),
+            ),
+        ];
+        for (peer, e) in errors {
+            if let Some(e) = e {
+                notes.push(format!("{peer} failed: `{}`", first_line(e)));
             }
-            Some(Err(e)) => {
-                let _ = writeln!(s, "MuJoCo: failed: `{}`\n", first_line(e));
-            }
-            None => {}
+        }
+        if !notes.is_empty() {
+            let _ = writeln!(s, "{}\n", notes.join(" "));
         }
     }
     if let Some(Err(e)) = &r.peer_setup {
@@ -812,15 +913,16 @@ fn render(r: &Report) -> String {
         "## modelc per model\n\n\
          Release build of `modelc`, wall time, best of the runs shown. `compile` is \
          `modelc::compile` (everything); the stages are timed separately: parse (TOML, \
-         validation, lowering to the tree), Kane derivation, emission, rustfmt. Lines, bytes and \
-         operations of the generated module.\n\n\
-         | model | DOF | compile (s) | parse | derive | emit | rustfmt | runs | lines | bytes | operations |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+         validation, lowering to the tree and the force elements), Kane derivation (with the \
+         force elements), emission, rustfmt; their sum should be close to `compile`. Lines, \
+         bytes and operations of the generated module.\n\n\
+         | model | DOF | compile (s) | parse | derive | emit | rustfmt | sum | runs | lines | bytes | operations |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for t in &r.modelc {
         let _ = writeln!(
             s,
-            "| {} (`{}`) | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
+            "| {} (`{}`) | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
             t.name,
             t.source_file,
             t.n_q,
@@ -829,6 +931,7 @@ fn render(r: &Report) -> String {
             t.derive_s,
             t.emit_s,
             t.rustfmt_s,
+            t.parse_s + t.derive_s + t.emit_s + t.rustfmt_s,
             t.runs,
             t.lines,
             t.bytes,
@@ -892,22 +995,29 @@ fn render_targets(s: &mut String, r: &Report) {
             );
         }
     }
-    let fd = r
-        .ours
-        .get(&(model.to_string(), "forward_dynamics".to_string()));
-    let aba = r
-        .peers
-        .get(model)
+    let peers = r.peers.get(model);
+    let ours = peers
+        .and_then(|p| p.ours.as_ref())
+        .and_then(|o| o.as_ref().ok());
+    let aba = peers
         .and_then(|p| p.pinocchio.as_ref())
         .and_then(|p| p.as_ref().ok());
-    match (fd, aba) {
-        (Some(fd), Some(p)) => {
+    let criterion = r
+        .ours
+        .get(&(model.to_string(), "forward_dynamics".to_string()));
+    match (ours, aba) {
+        (Some(o), Some(p)) => {
+            let fd = o.forward_dynamics;
+            let also = criterion.map_or(String::new(), |c| {
+                format!(" (criterion's {} ns: {})", ns(*c), ratio(*c, p.aba))
+            });
             let _ = writeln!(
                 s,
-                "| generated `{model}` forward dynamics ≤ 0.5 × Pinocchio ABA | {} ns / {} ns = {} | {} |",
-                ns(*fd),
+                "| generated `{model}` forward dynamics ≤ 0.5 × Pinocchio ABA | \
+                 {} ns / {} ns = {}{also} | {} |",
+                ns(fd),
                 ns(p.aba),
-                ratio(*fd, p.aba),
+                ratio(fd, p.aba),
                 pass(fd / p.aba <= 0.5)
             );
         }
