@@ -2,15 +2,25 @@
 
 use runtime::system::System;
 
+#[rustfmt::skip]
 pub mod chain;
+#[rustfmt::skip]
 pub mod double_pendulum;
+#[rustfmt::skip]
 pub mod free_body;
+#[rustfmt::skip]
 pub mod kudo1seg;
+#[rustfmt::skip]
 pub mod kudo2seg;
+#[rustfmt::skip]
 pub mod kudo3seg;
+#[rustfmt::skip]
 pub mod kudo6seg;
+#[rustfmt::skip]
 pub mod kudo_skeleton;
+#[rustfmt::skip]
 pub mod muscle_arm;
+#[rustfmt::skip]
 pub mod pendulum;
 
 /// Every generated model.

@@ -98,8 +98,10 @@ fn registry(modules: &[String]) -> String {
         "//! Generated models, one module per file in `models/`. Do not edit: run `cargo xtask codegen`.\n\n\
          use runtime::system::System;\n\n",
     );
+    // The generated modules are formatted by the generator; rustfmt itself overflows its stack
+    // on the largest ones, so `cargo fmt` skips them (the freshness check guards their text).
     for m in modules {
-        let _ = writeln!(s, "pub mod {m};");
+        let _ = writeln!(s, "#[rustfmt::skip]\npub mod {m};");
     }
     s.push_str("\n/// Every generated model.\npub fn systems() -> &'static [&'static dyn System] {\n    &[");
     let entries: Vec<String> = modules
