@@ -5,7 +5,8 @@ and passes the files here. At random states (q, u, u') this script asks `nmsim e
 mass matrix M and forcing F of M u' = F (zero inputs) and `nmsim inverse` for the generalised
 forces tau = M u' - F, then evaluates the same quantities with
 
-* Pinocchio: M from crba, tau from rnea, F = -rnea(q, u, 0), u' from aba;
+* Pinocchio: M from crba, tau from rnea, F = -rnea(q, u, 0), u' from aba (compared as M u',
+  so that an ill-conditioned M at a random state does not amplify rounding);
 * MuJoCo: M from mj_fullM after mj_forward, tau from mj_inverse's qfrc_inverse,
   F = -qfrc_bias, u' from qacc with no constraints, damping or armature.
 
@@ -51,6 +52,15 @@ def relative(ours, peer):
     peer = np.asarray(peer, dtype=float)
     scale = max(np.abs(ours).max(), np.abs(peer).max(), 1e-300)
     return float(np.abs(ours - peer).max() / scale)
+
+
+def residual(m, ours, peer):
+    """Accelerations compared through the equations of motion: relative difference of M u'.
+
+    A nearly singular mass matrix (ball joints near gimbal lock at random states) amplifies
+    rounding in u' by its condition number; M u' (the forces) is what both sides solve for.
+    """
+    return relative(m @ np.asarray(ours), m @ np.asarray(peer))
 
 
 def pinocchio_index(model, names):
@@ -212,7 +222,7 @@ def main():
         record("pinocchio", "forcing",
                relative(f_ours, -pin.rnea(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
         record("pinocchio", "udot",
-               relative(a_ours, pin.aba(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
+               residual(m_ours, a_ours, pin.aba(pm, pd, qp, vp, np.zeros(pm.nv))[pin_v]))
         # Pinocchio merges bodies welded to the ground into the universe, whose mass its centre
         # of mass and potential energy leave out; ours (and MuJoCo's) count it.
         com_pin = pin.centerOfMass(pm, pd, qp)
@@ -233,7 +243,7 @@ def main():
         mf = full_mass_matrix(mm, md)
         record("mujoco", "mass_matrix", relative(m_ours, mf[np.ix_(mj_v, mj_v)]))
         record("mujoco", "forcing", relative(f_ours, -md.qfrc_bias[mj_v]))
-        record("mujoco", "udot", relative(a_ours, md.qacc[mj_v]))
+        record("mujoco", "udot", residual(m_ours, a_ours, md.qacc[mj_v]))
         record("mujoco", "com", relative(e["center_of_mass"], md.subtree_com[0]))
         record("mujoco", "energy", relative(energy_ours, [md.energy[1], md.energy[0]]))
         if points:
