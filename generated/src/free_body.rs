@@ -4,13 +4,7 @@
 //!
 //! 6 coordinates, 1 bodies, 1 points (0 take forces). Equations of motion by Kane's method:
 //! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 806 operations in all.
-#![allow(
-    clippy::all,
-    clippy::pedantic,
-    unused_variables,
-    unused_imports,
-    non_snake_case
-)]
+#![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
 
@@ -34,8 +28,15 @@ pub const N_FORCE_POINTS: usize = 0;
 pub const COORDINATES: [&str; N_Q] = ["tx", "ty", "tz", "rz", "rx", "ry"];
 
 /// Nearest ancestor coordinate of each coordinate (Featherstone's λ).
-pub const COORDINATE_PARENTS: [Option<usize>; N_Q] =
-    [None, Some(0), Some(1), Some(2), Some(3), Some(4)];
+pub const COORDINATE_PARENTS: [Option<usize>; N_Q] = [
+    None,
+    Some(0),
+    Some(1),
+    Some(2),
+    Some(3),
+    Some(4),
+
+];
 
 /// Body names.
 pub const BODIES: [&str; N_BODIES] = ["box"];
@@ -106,8 +107,8 @@ pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 36]) {
     let t23 = cos_q_ry * t9;
     let t24 = sin_q_ry * t15;
     let t25 = t23 + t24;
-    let t26 = cos_q_ry * t17;
-    let t27 = sin_q_ry * t22;
+    let t26 = sin_q_ry * t9;
+    let t27 = cos_q_ry * t15;
     let t28 = t27 - t26;
     let t29 = sin_q_ry * t17;
     let t30 = cos_q_ry * t22;
@@ -470,8 +471,8 @@ pub fn accelerations(
     let t103 = cos_q_ry * t89;
     let t104 = sin_q_ry * t95;
     let t105 = t103 + t104;
-    let t106 = cos_q_ry * t97;
-    let t107 = sin_q_ry * t102;
+    let t106 = sin_q_ry * t89;
+    let t107 = cos_q_ry * t95;
     let t108 = t107 - t106;
     let t109 = sin_q_ry * t97;
     let t110 = cos_q_ry * t102;
@@ -707,8 +708,7 @@ pub fn muscle_paths(
     u: &[f64; N_Q],
     length: &mut [f64; N_MUSCLES],
     speed: &mut [f64; N_MUSCLES],
-) {
-}
+) {}
 
 /// Ground-frame position and velocity of every contact point.
 pub fn contact_kinematics(
@@ -716,8 +716,7 @@ pub fn contact_kinematics(
     u: &[f64; N_Q],
     positions: &mut [[f64; 3]; N_CONTACTS],
     velocities: &mut [[f64; 3]; N_CONTACTS],
-) {
-}
+) {}
 
 /// Pose of every body frame in the ground frame.
 pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
@@ -1097,7 +1096,14 @@ impl System for FreeBody {
     fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
         mass_matrix(fixed(q), fixed_mut(m))
     }
-    fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[[f64; 3]], f: &mut [f64]) {
+    fn forcing(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[[f64; 3]],
+        f: &mut [f64],
+    ) {
         forcing(
             fixed(q),
             fixed(u),

@@ -4,13 +4,7 @@
 //!
 //! 2 coordinates, 3 bodies, 1 points (1 take forces). Equations of motion by Kane's method:
 //! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 663 operations in all.
-#![allow(
-    clippy::all,
-    clippy::pedantic,
-    unused_variables,
-    unused_imports,
-    non_snake_case
-)]
+#![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
 
@@ -52,7 +46,12 @@ pub const TOTAL_MASS: f64 = 33.2;
 pub const N_MUSCLES: usize = 3;
 
 /// Muscle names.
-pub const MUSCLES: [&str; N_MUSCLES] = ["biarticular_flexor", "elbow_extensor", "shoulder_flexor"];
+pub const MUSCLES: [&str; N_MUSCLES] = [
+    "biarticular_flexor",
+    "elbow_extensor",
+    "shoulder_flexor",
+
+];
 
 /// Muscle parameters (appendix F units converted to SI: pennation in rad).
 pub const MUSCLE_PARAMS: [MuscleParams; N_MUSCLES] = [
@@ -80,6 +79,7 @@ pub const MUSCLE_PARAMS: [MuscleParams; N_MUSCLES] = [
         fast_twitch_fraction: 0.4,
         mass: 0.0,
     },
+
 ];
 
 /// Number of ground-contact points.
@@ -92,21 +92,24 @@ pub const CONTACT_POINTS: [usize; N_CONTACTS] = [0];
 pub const N_PASSIVE: usize = 1;
 
 /// Passive joint moments: (coordinate, moment law).
-pub const PASSIVE_MOMENTS: [(usize, PassiveMoment); N_PASSIVE] = [(
-    1,
-    PassiveMoment {
-        joint: "",
-        motion: "",
-        k0: 0.0,
-        k1: (-2.0),
-        k2: 5.0,
-        k3: 2.0,
-        k4: (-5.0),
-        theta: 2.4,
-        phi: 0.0,
-        damping: 0.1,
-    },
-)];
+pub const PASSIVE_MOMENTS: [(usize, PassiveMoment); N_PASSIVE] = [
+    (
+        1,
+        PassiveMoment {
+            joint: "",
+            motion: "",
+            k0: 0.0,
+            k1: (-2.0),
+            k2: 5.0,
+            k3: 2.0,
+            k4: (-5.0),
+            theta: 2.4,
+            phi: 0.0,
+            damping: 0.1,
+        },
+    ),
+
+];
 
 /// Generalised mass matrix `M(q)`, row-major.
 pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 4]) {
@@ -200,7 +203,9 @@ pub fn forcing(
     let t49 = t47 - t48;
     let t50 = t20 + t46;
     let t51 = t22 + t49;
-    let t52 = if 0.5235987755982988 <= q_elbow_flexion && q_elbow_flexion <= 2.9670597283903604 {
+    let t52 = if 0.5235987755982988 <= q_elbow_flexion
+        && q_elbow_flexion <= 2.9670597283903604
+    {
         1.0
     } else {
         0.0
@@ -406,7 +411,9 @@ pub fn accelerations(
     let t49 = t47 - t48;
     let t50 = t20 + t46;
     let t51 = t22 + t49;
-    let t52 = if 0.5235987755982988 <= q_elbow_flexion && q_elbow_flexion <= 2.9670597283903604 {
+    let t52 = if 0.5235987755982988 <= q_elbow_flexion
+        && q_elbow_flexion <= 2.9670597283903604
+    {
         1.0
     } else {
         0.0
@@ -614,7 +621,9 @@ pub fn muscle_paths(
     let t47 = t4 * t34;
     let t48 = t42 - t46;
     let t49 = t45 + t47;
-    let t50 = if 0.5235987755982988 <= q_elbow_flexion && q_elbow_flexion <= 2.9670597283903604 {
+    let t50 = if 0.5235987755982988 <= q_elbow_flexion
+        && q_elbow_flexion <= 2.9670597283903604
+    {
         1.0
     } else {
         0.0
@@ -966,7 +975,14 @@ impl System for MuscleArm {
     fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
         mass_matrix(fixed(q), fixed_mut(m))
     }
-    fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[[f64; 3]], f: &mut [f64]) {
+    fn forcing(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[[f64; 3]],
+        f: &mut [f64],
+    ) {
         forcing(
             fixed(q),
             fixed(u),

@@ -4,13 +4,7 @@
 //!
 //! 1 coordinates, 1 bodies, 1 points (0 take forces). Equations of motion by Kane's method:
 //! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 28 operations in all.
-#![allow(
-    clippy::all,
-    clippy::pedantic,
-    unused_variables,
-    unused_imports,
-    non_snake_case
-)]
+#![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
 
@@ -118,8 +112,7 @@ pub fn muscle_paths(
     u: &[f64; N_Q],
     length: &mut [f64; N_MUSCLES],
     speed: &mut [f64; N_MUSCLES],
-) {
-}
+) {}
 
 /// Ground-frame position and velocity of every contact point.
 pub fn contact_kinematics(
@@ -127,8 +120,7 @@ pub fn contact_kinematics(
     u: &[f64; N_Q],
     positions: &mut [[f64; 3]; N_CONTACTS],
     velocities: &mut [[f64; 3]; N_CONTACTS],
-) {
-}
+) {}
 
 /// Pose of every body frame in the ground frame.
 pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
@@ -225,7 +217,14 @@ impl System for Pendulum {
     fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
         mass_matrix(fixed(q), fixed_mut(m))
     }
-    fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[[f64; 3]], f: &mut [f64]) {
+    fn forcing(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        tau: &[f64],
+        point_forces: &[[f64; 3]],
+        f: &mut [f64],
+    ) {
         forcing(
             fixed(q),
             fixed(u),

@@ -23,8 +23,8 @@ pub struct Compiled {
     pub stats: emit::EmitStats,
 }
 
-/// Compiles one model file's text: parse and validate, lower, derive by Kane's method, emit,
-/// format. `file_name` is how the model is named in diagnostics and in the generated header
+/// Compiles one model file's text: parse and validate, lower, derive by Kane's method, emit
+/// formatted Rust (prettyplease). `file_name` is how the model is named in diagnostics and in the generated header
 /// (e.g. `models/pendulum.toml`).
 pub fn compile(source: &str, file_name: &str) -> Result<Compiled, model::Diagnostics> {
     let model = model::parse(source, file_name)?;
@@ -38,9 +38,11 @@ pub fn compile(source: &str, file_name: &str) -> Result<Compiled, model::Diagnos
     };
     let (text, stats) = emit::emit(&tree, &equations, &origin);
     let text = separate_items(&text);
+    // prettyplease's output is final: generated modules are excluded from `cargo fmt`
+    // (`#[rustfmt::skip]` in the registry), so the text does not depend on the rustfmt version.
     Ok(Compiled {
         name: origin.name,
-        source: rustfmt(&text).unwrap_or(text),
+        source: text,
         stats,
     })
 }
@@ -71,8 +73,8 @@ fn separate_items(text: &str) -> String {
     out
 }
 
-/// Formats with `rustfmt` when it is installed, so that generated files pass `cargo fmt
-/// --check`; `None` if it is not available or fails (the prettyplease output is kept).
+/// Formats with `rustfmt` when it is installed (used for the small generated registry, which
+/// `cargo fmt --check` sees); `None` if it is not available or fails.
 pub fn rustfmt(text: &str) -> Option<String> {
     let mut child = Command::new("rustfmt")
         .args(["--edition", "2021", "--emit", "stdout", "--quiet"])

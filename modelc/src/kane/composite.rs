@@ -71,12 +71,13 @@ pub fn equations(
         // J_O = I_c + m (|c|² 1 - c cᵀ).
         let cc = g.dot(t.com, t.com);
         let mut inertia = t.inertia;
-        for (a, row) in inertia.iter_mut().enumerate() {
-            for (b, entry) in row.iter_mut().enumerate() {
+        for a in 0..3 {
+            for b in a..3 {
                 let ccab = g.mul(t.com[a], t.com[b]);
                 let shift = if a == b { g.sub(cc, ccab) } else { g.neg(ccab) };
                 let ms = g.mul(t.mass, shift);
-                *entry = g.add(*entry, ms);
+                inertia[a][b] = g.add(inertia[a][b], ms);
+                inertia[b][a] = inertia[a][b];
             }
         }
         composite[l] = Composite {
@@ -228,14 +229,17 @@ fn transform_wrench(g: &mut Graph, w: Wrench, rot: &Mat3, r: Vec3) -> Wrench {
 fn transform_composite(g: &mut Graph, c: &Composite, rot: &Mat3, r: Vec3) -> Composite {
     let h_rot = g.mat_vec(rot, c.first_moment);
     let rj = g.mat_mul(rot, &c.inertia);
-    let rt = crate::expr::transpose(rot);
-    let mut inertia = g.mat_mul(&rj, &rt);
     let rr = g.dot(r, r);
     let rh = g.dot(r, h_rot);
     let two = g.constant(2.0);
     let two_rh = g.mul(two, rh);
+    let zero = g.zero();
+    let mut inertia = [[zero; 3]; 3];
+    // Upper triangle only (the tensor is symmetric), mirrored below.
     for a in 0..3 {
-        for b in 0..3 {
+        for b in a..3 {
+            let terms = [0, 1, 2].map(|k| g.mul(rj[a][k], rot[b][k]));
+            let rotated = g.sum(terms);
             let rarb = g.mul(r[a], r[b]);
             let diag = if a == b { g.sub(rr, rarb) } else { g.neg(rarb) };
             let m_diag = g.mul(c.mass, diag);
@@ -246,7 +250,8 @@ fn transform_composite(g: &mut Graph, c: &Composite, rot: &Mat3, r: Vec3) -> Com
             if a == b {
                 extra = g.add(extra, two_rh);
             }
-            inertia[a][b] = g.add(inertia[a][b], extra);
+            inertia[a][b] = g.add(rotated, extra);
+            inertia[b][a] = inertia[a][b];
         }
     }
     let mr = g.vec_scale(c.mass, r);
