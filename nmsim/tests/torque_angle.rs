@@ -170,7 +170,15 @@ fn curves_are_finite_with_the_expected_signs() {
             }
         }
         // Muscles that cannot reach the lumbar joint have no moment arm about it.
-        assert!(c.muscles.iter().all(|m| !m.starts_with("SOLEU")));
+        for absent in [
+            "SOLEU_r",
+            "EXTOB1_r",
+            "QUADLUMB_MID_l",
+            "LONGISTHOR_THOR2_r",
+        ] {
+            assert!(!c.muscles.iter().any(|m| m == absent), "{name}: {absent}");
+        }
+        assert_eq!(c.muscles.len(), 32, "{name}: {:?}", c.muscles);
         assert!(c.muscles.iter().any(|m| m.starts_with("PSOASM")));
     }
     let c = lumbar("lumbar_extension", (-30.0, 30.0));

@@ -35,6 +35,9 @@ use std::path::{Path, PathBuf};
 /// The lumbar coordinates, the default sweep.
 pub const LUMBAR: [&str; 3] = ["lumbar_extension", "lumbar_bending", "lumbar_rotation"];
 
+/// Moment arms below this (m) are rounding, taken as zero.
+pub const ARM_ZERO: f64 = 1e-9;
+
 /// Default sweep range (deg) for every coordinate.
 pub const DEFAULT_RANGE_DEG: [f64; 2] = [-30.0, 30.0];
 
@@ -223,6 +226,13 @@ pub fn sweep(
     for &angle_deg in angles_deg {
         q[k] = angle_deg.to_radians();
         system.moment_arms(&q, &mut arms);
+        // `moment_arms` differences two forcings, so a muscle that does not cross the joint
+        // gets a rounding-level arm (~1e-15 m); real arms are millimetres.
+        for r in arms.iter_mut() {
+            if r.abs() < ARM_ZERO {
+                *r = 0.0;
+            }
+        }
         let slack =
             isometric_forces(system, &q, activation, &mut lengths, &mut forces).map_err(|m| {
                 TorqueAngleError::NoEquilibrium {
