@@ -26,7 +26,7 @@
 //!   (figures 5.6 and 5.7).
 
 use plotters::prelude::*;
-use runtime::muscle::{isometric_fibre_length, tendon_force};
+use runtime::muscle::{isometric_fibre_length, tendon_force, ACTIVATION_MIN};
 use runtime::system::System;
 use std::fmt::Write as _;
 use std::io::Write;
@@ -54,7 +54,7 @@ pub struct TorqueAngleArgs {
     /// Directory for the CSV and PNG files (created if missing).
     #[arg(long)]
     pub out_dir: PathBuf,
-    /// Activation of every muscle, from 0 to 1.
+    /// Activation of every muscle, from 0 to 1 (the model's floor, 0.01, applies below it).
     #[arg(long, default_value_t = 1.0)]
     pub activation: f64,
     /// Angle range MIN,MAX in degrees of the swept coordinate.
@@ -155,7 +155,8 @@ pub struct Curves {
     pub positive: Vec<f64>,
     /// Sum of the muscle torques that are negative at each angle (N·m, ≤ 0).
     pub negative: Vec<f64>,
-    /// Net torque of all muscles at zero activation (N·m): their passive (PEE) part.
+    /// Net torque of all muscles at the lowest activation the model allows
+    /// ([`ACTIVATION_MIN`], 1 %) (N·m): essentially their passive (PEE) part.
     pub passive_muscles: Vec<f64>,
     /// The model's passive joint moment on the coordinate (N·m; zero without one).
     pub passive_joint: Vec<f64>,
@@ -250,13 +251,18 @@ pub fn sweep(
                 angle_deg,
             });
         }
-        isometric_forces(system, &q, 0.0, &mut lengths, &mut passive_forces).map_err(|m| {
-            TorqueAngleError::NoEquilibrium {
-                muscle: names[m].to_string(),
-                coordinate: coordinate.clone(),
-                angle_deg,
-                length: lengths[m],
-            }
+        isometric_forces(
+            system,
+            &q,
+            ACTIVATION_MIN,
+            &mut lengths,
+            &mut passive_forces,
+        )
+        .map_err(|m| TorqueAngleError::NoEquilibrium {
+            muscle: names[m].to_string(),
+            coordinate: coordinate.clone(),
+            angle_deg,
+            length: lengths[m],
         })?;
         curves
             .passive_muscles
@@ -549,7 +555,7 @@ fn write_file(path: PathBuf, text: &str) -> anyhow::Result<PathBuf> {
     Ok(path)
 }
 
-const PASSIVE_MUSCLES: &str = "net, all muscles at zero activation";
+const PASSIVE_MUSCLES: &str = "net, all muscles at minimum activation (1 %)";
 const PASSIVE_JOINT: &str = "passive joint moment (where within the axes)";
 
 const PALETTE: [RGBColor; 5] = [
