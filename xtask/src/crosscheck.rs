@@ -1,4 +1,5 @@
-//! `cargo xtask crosscheck`: compare every generated model with Pinocchio and MuJoCo.
+//! `cargo xtask crosscheck`: compare every generated model with Pinocchio and MuJoCo, and the
+//! muscle models with OpenSim 4.6 (`crosscheck_osim.rs`).
 //!
 //! Steps: make a Python virtual environment in `target/crosscheck-venv` with `pin`, `mujoco`
 //! and `numpy` (once; a stamp file records a finished install), build `nmsim` in release
@@ -176,9 +177,17 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
             failed.push(model.clone());
         }
     }
+    let osim = crate::crosscheck_osim::OsimCheck {
+        samples: args.samples,
+        seed: args.seed,
+        ..Default::default()
+    };
+    failed.extend(crate::crosscheck_osim::crosscheck(
+        &root, &python, &nmsim, &work, &models, &osim,
+    )?);
     if failed.is_empty() {
         println!(
-            "all {} models agree with Pinocchio and MuJoCo",
+            "all {} models agree with Pinocchio and MuJoCo (and OpenSim where they have muscles)",
             models.len()
         );
         Ok(())

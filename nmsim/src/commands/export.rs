@@ -1,4 +1,5 @@
-//! `nmsim export`: write a model's kinematic tree as URDF or MJCF.
+//! `nmsim export`: write a model's kinematic tree as URDF or MJCF, or the whole
+//! musculoskeletal model as an OpenSim `.osim` file.
 
 use crate::export::{export, Format};
 use std::io::Write;
@@ -9,6 +10,8 @@ use std::path::PathBuf;
 pub enum FormatArg {
     Urdf,
     Mjcf,
+    /// OpenSim 4.x model: bodies, joints, muscles and passive moments (see `export::osim`).
+    Osim,
 }
 
 /// Arguments of `nmsim export`.
@@ -34,12 +37,18 @@ pub fn run(args: &ExportArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         .models_dir
         .clone()
         .unwrap_or_else(crate::models::default_models_dir);
-    let (tree, muscles) = crate::models::tree_and_muscles(&args.model, &dir)?;
-    let format = match args.format {
-        FormatArg::Urdf => Format::Urdf,
-        FormatArg::Mjcf => Format::Mjcf,
+    let text = if args.format == FormatArg::Osim {
+        let path = crate::models::model_file(&args.model, &dir)?;
+        let model = modelc::model::load(&path).map_err(|d| anyhow::anyhow!("{d}"))?;
+        crate::export::osim::from_model(&model)?
+    } else {
+        let (tree, muscles) = crate::models::tree_and_muscles(&args.model, &dir)?;
+        let format = match args.format {
+            FormatArg::Urdf => Format::Urdf,
+            _ => Format::Mjcf,
+        };
+        export(&tree, &muscles, format)?
     };
-    let text = export(&tree, &muscles, format)?;
     match &args.out {
         Some(path) => {
             crate::models::create_parent_dir(path)?;

@@ -6,6 +6,7 @@
 //! massless; fixed links become URDF fixed joints and MJCF bodies without a joint.
 
 pub mod mjcf;
+pub mod osim;
 pub mod urdf;
 
 use runtime::tree::{Mat3, Tree, Vec3};

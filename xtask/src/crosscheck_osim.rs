@@ -1,0 +1,223 @@
+//! OpenSim 4.6 part of `cargo xtask crosscheck`, and the OpenSim forward-simulation timing
+//! the benchmarks use.
+//!
+//! For every checked model that has muscles, `nmsim export --format osim` writes
+//! `target/crosscheck/<model>.osim`, and `xtask/crosscheck/osim_crosscheck.py` (run in a
+//! virtual environment with the `opensim` package from the Python package index) loads it with
+//! OpenSim and compares, at random states, every muscle's length, lengthening speed and moment
+//! arm about every coordinate, and the mass matrix, with `nmsim eval`. It prints the worst
+//! absolute differences; one above the tolerance fails the command.
+//!
+//! [`opensim_forward_seconds`] runs `xtask/bench/osim_forward.py`: OpenSim's forward
+//! simulation of an exported model with a constant excitation, returning the integration's
+//! wall time.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The `opensim` wheel: OpenSim 4.6, the version issue 4 names.
+pub const OPENSIM_PACKAGE: &str = "opensim==4.6";
+
+/// Run `command`, failing with its output if it fails; returns standard output.
+fn run_checked(command: &mut Command, what: &str) -> Result<String, String> {
+    let output = command
+        .output()
+        .map_err(|e| format!("{what}: cannot start {:?}: {e}", command.get_program()))?;
+    if !output.status.success() {
+        return Err(format!(
+            "{what} failed ({}):\n{}{}",
+            output.status,
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).into_owned())
+}
+
+/// Install [`OPENSIM_PACKAGE`] (and numpy) into the virtual environment whose interpreter is
+/// `python`, unless a stamp file beside it says it is there already.
+pub fn ensure_opensim(python: &Path) -> Result<(), String> {
+    let venv = python
+        .parent()
+        .and_then(Path::parent)
+        .ok_or_else(|| format!("{} is not inside a virtual environment", python.display()))?;
+    let stamp = venv.join("nmsim-opensim-installed");
+    if stamp.exists() {
+        return Ok(());
+    }
+    eprintln!("installing {OPENSIM_PACKAGE} into {}", venv.display());
+    run_checked(
+        Command::new(python).args(["-m", "pip", "install", "--quiet", OPENSIM_PACKAGE, "numpy"]),
+        "pip install opensim",
+    )?;
+    run_checked(
+        Command::new(python).args(["-c", "import opensim; print(opensim.GetVersion())"]),
+        "import opensim",
+    )?;
+    std::fs::write(&stamp, OPENSIM_PACKAGE)
+        .map_err(|e| format!("cannot write {}: {e}", stamp.display()))
+}
+
+/// Export `model` as an OpenSim model to `out` with the `nmsim` binary.
+pub fn export_osim(nmsim: &Path, model: &str, out: &Path) -> Result<(), String> {
+    run_checked(
+        Command::new(nmsim)
+            .args(["export", "--model", model, "--format", "osim", "--out"])
+            .arg(out),
+        &format!("nmsim export {model} osim"),
+    )
+    .map(|_| ())
+}
+
+/// Settings of the OpenSim cross-check.
+#[derive(Clone, Debug)]
+pub struct OsimCheck {
+    /// Random states per model.
+    pub samples: usize,
+    /// Seed of the random states.
+    pub seed: u64,
+    /// Largest accepted absolute length, speed and moment-arm difference (m, m/s).
+    pub tolerance: f64,
+    /// Largest accepted relative mass-matrix difference.
+    pub mass_tolerance: f64,
+}
+
+impl Default for OsimCheck {
+    fn default() -> Self {
+        OsimCheck {
+            samples: 20,
+            seed: 1,
+            tolerance: 1e-6,
+            mass_tolerance: 1e-8,
+        }
+    }
+}
+
+/// Cross-check the muscle models among `models` with OpenSim: export each to
+/// `<work>/<model>.osim` and compare with `nmsim eval` (see the module docs). Returns the
+/// models that disagreed; the script prints the worst differences.
+pub fn crosscheck(
+    root: &Path,
+    python: &Path,
+    nmsim: &Path,
+    work: &Path,
+    models: &[String],
+    check: &OsimCheck,
+) -> Result<Vec<String>, String> {
+    let mut with_muscles = Vec::new();
+    for model in models {
+        let file = root.join("models").join(format!("{model}.toml"));
+        let loaded = modelc::model::load(&file).map_err(|d| format!("{d}"))?;
+        if !loaded.muscles.is_empty() {
+            with_muscles.push(model.clone());
+        }
+    }
+    if with_muscles.is_empty() {
+        println!("OpenSim: none of the checked models has muscles");
+        return Ok(Vec::new());
+    }
+    ensure_opensim(python)?;
+    let script = root
+        .join("xtask")
+        .join("crosscheck")
+        .join("osim_crosscheck.py");
+    println!(
+        "OpenSim: worst absolute differences over {} random states (tolerance {:e} m)",
+        check.samples, check.tolerance
+    );
+    let mut failed = Vec::new();
+    for model in &with_muscles {
+        let osim = work.join(format!("{model}.osim"));
+        export_osim(nmsim, model, &osim)?;
+        let status = Command::new(python)
+            .arg(&script)
+            .arg("--nmsim")
+            .arg(nmsim)
+            .args(["--model", model])
+            .arg("--osim")
+            .arg(&osim)
+            .args(["--samples", &check.samples.to_string()])
+            .args(["--seed", &check.seed.to_string()])
+            .args(["--tolerance", &format!("{:e}", check.tolerance)])
+            .args(["--mass-tolerance", &format!("{:e}", check.mass_tolerance)])
+            .arg("--workdir")
+            .arg(work)
+            .arg("--summary")
+            .arg(work.join(format!("{model}-osim.json")))
+            .status()
+            .map_err(|e| format!("cannot run {}: {e}", python.display()))?;
+        if !status.success() {
+            failed.push(model.clone());
+        }
+    }
+    Ok(failed)
+}
+
+/// Result of one OpenSim forward simulation.
+#[allow(dead_code)] // called by the benchmarks once they are wired to it
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForwardTiming {
+    /// Wall time of the integration (s), the best of the repeats.
+    pub seconds: f64,
+    /// Integrator steps taken.
+    pub steps: u64,
+    /// Loading, initialisation and muscle equilibration (s).
+    pub setup_seconds: f64,
+}
+
+/// Simulate the exported model `osim` forward with OpenSim for `duration` seconds at
+/// integrator accuracy `accuracy` (constant excitation 0.05 on every muscle, from rest at the
+/// default configuration; no ground contact, so the model falls), installing OpenSim into
+/// `python`'s virtual environment if needed, and return the integration's wall time (s).
+#[allow(dead_code)] // called by the benchmarks once they are wired to it
+pub fn opensim_forward_seconds(
+    python: &Path,
+    osim: &Path,
+    duration: f64,
+    accuracy: f64,
+) -> Result<f64, String> {
+    opensim_forward(python, osim, duration, accuracy, 1).map(|t| t.seconds)
+}
+
+/// [`opensim_forward_seconds`] with the step count and setup time, best of `repeats` runs.
+#[allow(dead_code)] // called by the benchmarks once they are wired to it
+pub fn opensim_forward(
+    python: &Path,
+    osim: &Path,
+    duration: f64,
+    accuracy: f64,
+    repeats: usize,
+) -> Result<ForwardTiming, String> {
+    ensure_opensim(python)?;
+    let script = forward_script();
+    let stdout = run_checked(
+        Command::new(python)
+            .arg(&script)
+            .arg("--osim")
+            .arg(osim)
+            .args(["--duration", &format!("{duration:e}")])
+            .args(["--accuracy", &format!("{accuracy:e}")])
+            .args(["--repeats", &repeats.max(1).to_string()]),
+        "OpenSim forward simulation",
+    )?;
+    let json: serde_json::Value = serde_json::from_str(stdout.trim())
+        .map_err(|e| format!("{} printed no JSON ({e}): {stdout}", script.display()))?;
+    let field = |key: &str| {
+        json.get(key)
+            .and_then(serde_json::Value::as_f64)
+            .ok_or_else(|| format!("{} printed no `{key}`: {stdout}", script.display()))
+    };
+    Ok(ForwardTiming {
+        seconds: field("seconds")?,
+        steps: field("steps")? as u64,
+        setup_seconds: field("setup_seconds")?,
+    })
+}
+
+/// `xtask/bench/osim_forward.py`.
+#[allow(dead_code)] // called by the benchmarks once they are wired to it
+fn forward_script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("bench")
+        .join("osim_forward.py")
+}
