@@ -138,7 +138,7 @@ fn derivative_matches_an_assembly_from_moment_arms() {
 fn initial_state_is_isometric_for_every_muscle() {
     let sys = model();
     let q = standing_q(sys, 0.1);
-    let init = initial_state(sys, &q, &vec![0.0; 24], &vec![0.05; 90]).unwrap();
+    let init = initial_state(sys, &q, &[0.0; 24], &[0.05; 90]).unwrap();
     assert!(init.slack.is_empty(), "slack tendons: {:?}", init.slack);
     let mut ode = MusculoskeletalOde::new(sys, Box::new(ConstantStimulation(0.05)));
     let mut dx = vec![0.0; ode.dim()];
@@ -172,7 +172,7 @@ fn constant_small_stimulation_stays_finite_for_the_thesis_duration() {
     // state variable stays finite on the way; the activations settle at the stimulation.
     let sys = model();
     let q = standing_q(sys, 0.1);
-    let init = initial_state(sys, &q, &vec![0.0; 24], &vec![0.05; 90]).unwrap();
+    let init = initial_state(sys, &q, &[0.0; 24], &[0.05; 90]).unwrap();
     let mut ode = MusculoskeletalOde::new(sys, Box::new(ConstantStimulation(0.05)));
     let mut x = init.x;
     let settings = SimulationSettings {
@@ -208,7 +208,7 @@ fn quiet_standing_settles_on_body_weight() {
     // body weight within 5 %.
     let sys = model();
     let q = standing_q(sys, 0.1);
-    let init = initial_state(sys, &q, &vec![0.0; 24], &vec![0.0; 90]).unwrap();
+    let init = initial_state(sys, &q, &[0.0; 24], &[0.0; 90]).unwrap();
     let mut ode = MusculoskeletalOde::new(sys, Box::new(ConstantStimulation(0.0)));
     ode.support = Support::pelvis_except_height(sys, &q, PelvisSupportGains::default()).unwrap();
     let ty = index(sys, "pelvis_ty");
@@ -275,7 +275,7 @@ fn quiet_standing_settles_on_body_weight() {
 fn derivative_timing() {
     let sys = model();
     let q = standing_q(sys, 0.1);
-    let init = initial_state(sys, &q, &vec![0.0; 24], &vec![0.05; 90]).unwrap();
+    let init = initial_state(sys, &q, &[0.0; 24], &[0.05; 90]).unwrap();
     let mut ode = MusculoskeletalOde::new(sys, Box::new(ConstantStimulation(0.05)));
     let mut dx = vec![0.0; ode.dim()];
     let calls = 20_000;
