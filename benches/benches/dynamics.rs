@@ -4,7 +4,8 @@
 //! Benchmark ids are `<model>/<stage>`:
 //! * `mass_matrix`, `forcing`: the generated functions through the `System` trait;
 //! * `solve`: the tree-sparse `LᵀDL` factorisation and solve of `M u' = F` (from a copy of M);
-//! * `forward_dynamics`: `runtime::dynamics::forward_dynamics` (M, F, q', factor, solve);
+//! * `forward_dynamics`: the generated fused `accelerations` (M, F and the unrolled solve);
+//! * `staged_forward_dynamics`: `runtime::dynamics::forward_dynamics` (M, F, q', generic solve);
 //! * `direct_forward_dynamics`: the same with the fixed-array functions of the generated module
 //!   and stack buffers, without the trait (no muscle tensions, as through the trait).
 //!
@@ -56,8 +57,25 @@ fn trait_path(c: &mut Criterion, sys: &'static dyn runtime::system::System) {
         })
     });
 
+    // Forward dynamics as the integrators run it: the fused generated `accelerations`.
     let mut data = state.clone();
     group.bench_function("forward_dynamics", |b| {
+        b.iter(|| {
+            let d = &mut data;
+            sys.accelerations(
+                black_box(&d.q),
+                &d.u,
+                &d.tau,
+                &d.point_forces,
+                &d.tensions,
+                &mut d.udot,
+            );
+            black_box(&d.udot);
+        })
+    });
+    // The staged path of `runtime::dynamics::forward_dynamics` (M and F kept, generic solve).
+    let mut data = state.clone();
+    group.bench_function("staged_forward_dynamics", |b| {
         b.iter(|| {
             if let Err(e) = forward_dynamics(sys, black_box(&mut data)) {
                 panic!("{e}");

@@ -40,11 +40,12 @@ const TARGET_MODEL: &str = "kudo_skeleton";
 const FALLBACK_MODEL: &str = "chain";
 
 /// The criterion benchmarks of each model, in report order.
-const STAGES: [&str; 5] = [
+const STAGES: [&str; 6] = [
     "mass_matrix",
     "forcing",
     "solve",
     "forward_dynamics",
+    "staged_forward_dynamics",
     "direct_forward_dynamics",
 ];
 
@@ -799,9 +800,10 @@ fn render(r: &Report) -> String {
          method*: ours timed like the peers (median of 15 runs of about 50 ms, cycling over 32 \
          random states: q, u in [-1, 1], tau in [-10, 10]), in {ROUNDS} rounds interleaved with \
          the peers' programs, best round of each; the ratios use these, so that both sides of a \
-         ratio ran within seconds of each other. `fd` = `runtime::dynamics::forward_dynamics` \
-         through the `System` trait (M, F, q', sparse LTDL factor and solve); `direct fd` = the \
-         same from the module's fixed-array functions on the stack; `solve` = factor + solve \
+         ratio ran within seconds of each other. `fd` = the generated fused `accelerations` through the `System` trait (M, F and the \
+         unrolled tree-sparse LTDL solve in one pass, what the integrators call); `staged fd` = \
+         `runtime::dynamics::forward_dynamics` (M and F kept, generic solve); `direct fd` = the \
+         staged path from the module's fixed-array functions on the stack; `solve` = factor + solve \
          alone (from a copy of M). RNEA is at zero acceleration (the bias forces).\n"
     );
     for model in &r.generated_models {
@@ -865,6 +867,7 @@ fn render(r: &Report) -> String {
             ours.map(|o| o.forward_dynamics),
             mj.map(|m| ("MuJoCo mj_forward", m.forward)),
         );
+        row("staged fd", "staged_forward_dynamics", None, None);
         row("direct fd", "direct_forward_dynamics", None, None);
         row("solve", "solve", None, None);
         s.push('\n');

@@ -77,9 +77,20 @@ fn time(sys: &dyn runtime::system::System) {
         runs,
     );
     let mut failures = 0usize;
+    // Forward dynamics as the integrators run it: the generated fused `accelerations`
+    // (mass matrix, forcing and the unrolled tree-sparse solve in one pass).
     let forward_dynamics = nmsim_benches::time_ns(
         |i| {
-            if runtime::dynamics::forward_dynamics(sys, black_box(&mut states[i % k])).is_err() {
+            let d = &mut states[i % k];
+            sys.accelerations(
+                black_box(&d.q),
+                &d.u,
+                &d.tau,
+                &d.point_forces,
+                &d.tensions,
+                &mut d.udot,
+            );
+            if !d.udot[0].is_finite() {
                 failures += 1;
             }
         },
