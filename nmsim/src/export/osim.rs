@@ -596,8 +596,7 @@ mod tests {
                 .find(|n| n.has_tag_name("JointSet"))
                 .unwrap()
                 .descendants()
-                .filter(|n| n.has_tag_name("objects"))
-                .next()
+                .find(|n| n.has_tag_name("objects"))
                 .unwrap();
             for joint in joints.children().filter(|n| n.is_element()) {
                 let frames: Vec<_> = joint
