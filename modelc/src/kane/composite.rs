@@ -18,6 +18,9 @@ use super::{AppliedForce, GroupTerms, Inputs, LinkKinematics};
 use crate::expr::{Graph, Id, Mat3, Vec3};
 use runtime::tree::{LinkJoint, Tree};
 
+/// Index pairs of the upper triangle of a 3 × 3 matrix.
+const UPPER_TRIANGLE: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
 /// Composite rigid body of a subtree, about and in the frame of its root link.
 #[derive(Clone, Copy)]
 struct Composite {
@@ -71,14 +74,12 @@ pub fn equations(
         // J_O = I_c + m (|c|² 1 - c cᵀ).
         let cc = g.dot(t.com, t.com);
         let mut inertia = t.inertia;
-        for a in 0..3 {
-            for b in a..3 {
-                let ccab = g.mul(t.com[a], t.com[b]);
-                let shift = if a == b { g.sub(cc, ccab) } else { g.neg(ccab) };
-                let ms = g.mul(t.mass, shift);
-                inertia[a][b] = g.add(inertia[a][b], ms);
-                inertia[b][a] = inertia[a][b];
-            }
+        for (a, b) in UPPER_TRIANGLE {
+            let ccab = g.mul(t.com[a], t.com[b]);
+            let shift = if a == b { g.sub(cc, ccab) } else { g.neg(ccab) };
+            let ms = g.mul(t.mass, shift);
+            inertia[a][b] = g.add(inertia[a][b], ms);
+            inertia[b][a] = inertia[a][b];
         }
         composite[l] = Composite {
             mass: t.mass,
@@ -236,8 +237,8 @@ fn transform_composite(g: &mut Graph, c: &Composite, rot: &Mat3, r: Vec3) -> Com
     let zero = g.zero();
     let mut inertia = [[zero; 3]; 3];
     // Upper triangle only (the tensor is symmetric), mirrored below.
-    for a in 0..3 {
-        for b in a..3 {
+    for (a, b) in UPPER_TRIANGLE {
+        {
             let terms = [0, 1, 2].map(|k| g.mul(rj[a][k], rot[b][k]));
             let rotated = g.sum(terms);
             let rarb = g.mul(r[a], r[b]);
