@@ -4,7 +4,7 @@
 //! files named by `--out`.
 
 use clap::{Parser, Subcommand};
-use nmsim::commands::{eval, export, list, simulate};
+use nmsim::commands::{eval, export, list, simulate, torque_angle};
 use nmsim::trunk_cli;
 use std::process::ExitCode;
 
@@ -31,6 +31,9 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Write a model's kinematic tree as URDF or MJCF, one joint per coordinate.
     Export(export::ExportArgs),
+    /// Joint torque–angle curves from all muscles at full activation (CSV and PNG; thesis
+    /// figures 5.6 to 5.9).
+    TorqueAngle(torque_angle::TorqueAngleArgs),
     /// Trunk kinematics (thesis chapters 2 to 4): synthetic trunks, deformation, LRB fits, AICc.
     Trunk(trunk_cli::TrunkArgs),
 }
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
         Command::Inverse(args) => eval::run_inverse(&args, &mut stdout),
         Command::Simulate(args) => simulate::run(&args, &mut stdout),
         Command::Export(args) => export::run(&args, &mut stdout),
+        Command::TorqueAngle(args) => torque_angle::run(&args, &mut stdout),
         Command::Trunk(args) => {
             // The trunk commands print to standard output themselves.
             drop(stdout);

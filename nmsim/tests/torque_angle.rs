@@ -1,19 +1,14 @@
 //! Tests of `nmsim torque-angle` (thesis figures 5.6 to 5.9) on kudo2seg.
 //!
-//! The module is compiled here from its source file, so these tests run whether or not the
-//! subcommand is wired into the library yet.
-//!
-//! `cargo test -p nmsim --test torque_angle -- --ignored` regenerates the committed figures
-//! and CSV files in `docs/figures/kudo2seg/`.
+//! The committed figures and CSV files in `docs/figures/kudo2seg/` come from
+//! `nmsim torque-angle --out-dir docs/figures/kudo2seg --range-deg=-30,30 --step-deg 1`.
 
-#[allow(dead_code)]
-#[path = "../src/commands/torque_angle.rs"]
-mod torque_angle;
+use nmsim::commands::torque_angle;
 
 use clap::Parser;
 use runtime::muscle::{contraction, isometric_fibre_length, tendon_force};
 use runtime::system::System;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use torque_angle::{sweep, Curves, TorqueAngleArgs, LUMBAR};
 
 #[derive(Parser)]
@@ -254,25 +249,6 @@ fn run_writes_csv_and_png_and_rejects_bad_input() {
     bad(&["--range-deg", "5"], "--range-deg");
     bad(&["--range-deg", "-200,0"], "--range-deg");
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// Regenerate `docs/figures/kudo2seg/` (the figures of docs/torque-angle.md).
-#[test]
-#[ignore]
-fn regenerate_docs_figures() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/figures/kudo2seg");
-    let args = parse(&[
-        "--out-dir",
-        dir.to_str().unwrap(),
-        "--range-deg",
-        "-30,30",
-        "--step-deg",
-        "1",
-    ])
-    .unwrap();
-    let mut out = Vec::new();
-    torque_angle::run(&args, &mut out).unwrap();
-    print!("{}", String::from_utf8(out).unwrap());
 }
 
 /// The direction names in the figures match the geometry (gait2392 axes: x forward, y up,

@@ -4,3 +4,4 @@ pub mod eval;
 pub mod export;
 pub mod list;
 pub mod simulate;
+pub mod torque_angle;
