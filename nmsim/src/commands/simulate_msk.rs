@@ -684,6 +684,35 @@ mod tests {
     }
 
     #[test]
+    fn a_diverging_run_names_the_variables_and_keeps_its_rows() {
+        // A speed of 1e200 overflows the velocity-product terms at once.
+        let dir = temp_dir("diverge");
+        std::fs::create_dir_all(&dir).unwrap();
+        let state = dir.join("s.json");
+        let mut q = standing_posture(crate::models::system("kudo2seg").unwrap());
+        q[9] = 0.1;
+        let mut u = vec![0.0; 24];
+        u[9] = 1e200;
+        std::fs::write(
+            &state,
+            serde_json::json!({"q": q, "u": u, "activation": 0.05}).to_string(),
+        )
+        .unwrap();
+        let mut a = args(&dir);
+        a.initial_state = Some(state);
+        let err = run(&a, &mut Vec::new()).unwrap_err().to_string();
+        assert!(
+            err.starts_with("simulation of `kudo2seg` diverged after t = 0 s: non-finite "),
+            "{err}"
+        );
+        assert!(err.contains("u:"), "{err}");
+        assert!(err.contains("rows computed up to t = 0 s are in"), "{err}");
+        let sto = std::fs::read_to_string(dir.join("coordinates.sto")).unwrap();
+        assert!(sto.contains("nRows=0000000001"), "{sto}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn bad_input_is_explained() {
         let dir = temp_dir("bad");
         std::fs::create_dir_all(&dir).unwrap();
