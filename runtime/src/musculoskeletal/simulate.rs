@@ -259,8 +259,9 @@ pub fn simulate(
     Ok(stats)
 }
 
-/// The names of the `count` state variables with the largest rates relative to the error
-/// weights `atol + rtol·|x|`, at `(t, x)`; empty if the derivative cannot be evaluated there.
+/// The names of the `count` state variables with the largest finite rates relative to the
+/// error weights `atol + rtol·|x|`, at `(t, x)`; empty if the derivative cannot be evaluated
+/// there. Non-finite rates are left out (the integrator's error names those).
 pub fn fastest_variables(
     ode: &mut MusculoskeletalOde<'_>,
     t: f64,
@@ -277,6 +278,7 @@ pub fn fastest_variables(
         .zip(x)
         .enumerate()
         .map(|(i, (d, v))| (i, d.abs() / (settings.atol + settings.rtol * v.abs())))
+        .filter(|(_, r)| r.is_finite())
         .collect();
     rates.sort_by(|a, b| b.1.total_cmp(&a.1));
     let indices: Vec<usize> = rates.iter().take(count).map(|r| r.0).collect();
