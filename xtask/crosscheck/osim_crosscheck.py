@@ -6,7 +6,8 @@ file with OpenSim, and at random configurations (and speeds) compares, muscle by
 musculotendon length (GeometryPath length), the lengthening speed and the moment arm
 (`Muscle.computeMomentArm`, OpenSim's -dL/dq, the same sign convention as ours) about every
 coordinate with what `nmsim eval` prints; it also compares the mass matrix
-(`SimbodyMatterSubsystem.calcM`). It prints the worst absolute differences, writes them to a
+(`SimbodyMatterSubsystem.calcM`) and, given the model file, each passive joint moment
+(`ExpressionBasedCoordinateForce`) with the model file's formula. It prints the worst absolute differences, writes them to a
 JSON summary, and exits non-zero if a length or moment arm differs by more than the tolerance
 (m) or the mass matrix by more than `--mass-tolerance` (relative).
 """
@@ -16,6 +17,7 @@ import json
 import subprocess
 import sys
 import time
+import tomllib
 
 import numpy as np
 import opensim
@@ -41,6 +43,9 @@ def main():
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--tolerance", type=float, default=1e-6)
     p.add_argument("--mass-tolerance", type=float, default=1e-8)
+    p.add_argument("--model-file", help="the model's TOML file: its passive moments are checked")
+    p.add_argument("--passive-tolerance", type=float, default=1e-9,
+                   help="largest relative passive-moment difference")
     p.add_argument("--workdir", required=True)
     p.add_argument("--summary")
     a = p.parse_args()
@@ -82,12 +87,43 @@ def main():
             sys.exit(f"coordinate {ours_coordinates[k]} does not map to one state entry")
         index.append(int(hits[0]))
 
+    # Passive moments from the model file, evaluated here with runtime::passive's formula,
+    # including its exponent cap (EXPONENT_CAP = 30: exp up to the cap, its tangent line beyond).
+    passive = []
+    if a.model_file:
+        with open(a.model_file, "rb") as f:
+            spec = tomllib.load(f)
+        for pm in spec.get("passive_moments", []):
+            force = om.getForceSet().get(f"passive_{pm['coordinate']}")
+            force = opensim.ExpressionBasedCoordinateForce.safeDownCast(force)
+            if force is None:
+                sys.exit(f"OpenSim force passive_{pm['coordinate']} is not an "
+                         "ExpressionBasedCoordinateForce")
+            passive.append((pm, ours_coordinates.index(pm["coordinate"]), force))
+
+    def capped_exp(x, cap=30.0):
+        return np.exp(x) if x <= cap else np.exp(cap) * (1.0 + (x - cap))
+
+    def passive_moment(pm, q, qdot):
+        return (pm.get("k0", 0.0) + pm["k1"] * capped_exp(pm["k2"] * (q - pm["theta"]))
+                + pm["k3"] * capped_exp(pm["k4"] * (q - pm["phi"])) - pm.get("damping", 0.0) * qdot)
+
+    # Conditional path points of each muscle (they are left out of OpenSim's current path
+    # while inactive).
+    conditional = []
+    for mus in osim_muscles:
+        pps = mus.getGeometryPath().getPathPointSet()
+        conditional.append(sum(pps.get(j).getConcreteClassName() == "ConditionalPathPoint"
+                               for j in range(pps.getSize())))
+    coverage = {"conditional_active": 0, "conditional_inactive": 0}
+
     rng = np.random.default_rng(a.seed)
     states = [{"q": rng.uniform(-1.5, 1.5, n).tolist(), "u": rng.uniform(-2.0, 2.0, n).tolist()}
               for _ in range(a.samples)]
     ours = run_eval(a.nmsim, a.model, states, f"{a.workdir}/{a.model}-osim-eval.json")
 
-    worst = {"muscle_length": 0.0, "muscle_speed": 0.0, "moment_arm": 0.0, "mass_matrix": 0.0}
+    worst = {"muscle_length": 0.0, "muscle_speed": 0.0, "moment_arm": 0.0, "mass_matrix": 0.0,
+             "passive_moment": 0.0}
     where = {k: "" for k in worst}
     matter = om.getMatterSubsystem()
 
@@ -111,7 +147,17 @@ def main():
                f"{ours_coordinates[i]}, {ours_coordinates[j]}: ours {m_ours[i, j]:.9g}, "
                f"OpenSim {m_osim[i, j]:.9g}")
         arms = np.array(e["moment_arms"])
+        for pm, k, force in passive:
+            ours_m = passive_moment(pm, s["q"][k], s["u"][k])
+            theirs = force.calcExpressionForce(state)
+            record("passive_moment", abs(theirs - ours_m) / max(1.0, abs(ours_m)),
+                   f"{pm['coordinate']}: ours {ours_m:.9g}, OpenSim {theirs:.9g} N m")
         for i, (name, mus) in enumerate(zip(muscles, osim_muscles)):
+            if conditional[i]:
+                total = mus.getGeometryPath().getPathPointSet().getSize()
+                active = mus.getGeometryPath().getCurrentPath(state).getSize() - (total - conditional[i])
+                coverage["conditional_active"] += active
+                coverage["conditional_inactive"] += conditional[i] - active
             record("muscle_length", abs(mus.getLength(state) - e["muscle_lengths"][i]), name)
             record("muscle_speed", abs(mus.getLengtheningSpeed(state) - e["muscle_speeds"][i]), name)
             for k in range(n):
@@ -128,14 +174,20 @@ def main():
     print(f"    worst |moment arm difference| = {worst['moment_arm']:.3e} m  ({where['moment_arm']})")
     print(f"    worst relative mass-matrix difference = {worst['mass_matrix']:.3e}  "
           f"({where['mass_matrix']})")
+    print(f"    worst relative passive-moment difference = {worst['passive_moment']:.3e}  "
+          f"({len(passive)} passive moments; {where['passive_moment']})")
+    print(f"    conditional via points: {coverage['conditional_active']} active, "
+          f"{coverage['conditional_inactive']} inactive over the states")
     failed = [k for k in ("muscle_length", "muscle_speed", "moment_arm")
               if not worst[k] <= a.tolerance]
     if not worst["mass_matrix"] <= a.mass_tolerance:
         failed.append("mass_matrix")
+    if not worst["passive_moment"] <= a.passive_tolerance:
+        failed.append("passive_moment")
     if a.summary:
         with open(a.summary, "w") as f:
             json.dump({"model": a.model, "opensim": version, "samples": a.samples,
-                       "worst": worst, "where": where, "tolerance": a.tolerance,
+                       "worst": worst, "where": where, "coverage": coverage, "tolerance": a.tolerance,
                        "mass_tolerance": a.mass_tolerance, "failed": failed}, f, indent=2)
     if failed:
         sys.exit(f"{a.model}: OpenSim disagrees on {', '.join(failed)}")

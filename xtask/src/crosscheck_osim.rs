@@ -5,7 +5,8 @@
 //! `target/crosscheck/<model>.osim`, and `xtask/crosscheck/osim_crosscheck.py` (run in a
 //! virtual environment with the `opensim` package from the Python package index) loads it with
 //! OpenSim and compares, at random states, every muscle's length, lengthening speed and moment
-//! arm about every coordinate, and the mass matrix, with `nmsim eval`. It prints the worst
+//! arm about every coordinate, and the mass matrix, with `nmsim eval`, and each passive joint
+//! moment with the model file's formula. It prints the worst
 //! absolute differences; one above the tolerance fails the command.
 //!
 //! [`opensim_forward_seconds`] runs `xtask/bench/osim_forward.py`: OpenSim's forward
@@ -140,6 +141,8 @@ pub fn crosscheck(
             .args(["--seed", &check.seed.to_string()])
             .args(["--tolerance", &format!("{:e}", check.tolerance)])
             .args(["--mass-tolerance", &format!("{:e}", check.mass_tolerance)])
+            .arg("--model-file")
+            .arg(root.join("models").join(format!("{model}.toml")))
             .arg("--workdir")
             .arg(work)
             .arg("--summary")

@@ -21,8 +21,8 @@
 //! length, along a `GeometryPath` of `PathPoint`s and `ConditionalPathPoint`s (active while the
 //! coordinate is inside the range, converted to radians; the bounds included, as in ours) on
 //! the link carrying the point's body, at the model's body-frame positions. Passive joint
-//! moments become `ExpressionBasedCoordinateForce`s with our formula (without the runtime's cap
-//! on the exponentials' argument, which only matters far outside the joint ranges). Ground
+//! moments become `ExpressionBasedCoordinateForce`s with our formula (including the runtime's
+//! cap on the exponentials' argument). Ground
 //! contacts are not exported: an OpenSim contact model needs contact geometry the model file
 //! does not describe.
 
@@ -307,19 +307,24 @@ pub fn to_osim(
     Ok(x)
 }
 
-/// The passive moment as a Lepton expression in OpenSim's `q` and `qdot`.
+/// The passive moment as a Lepton expression in OpenSim's `q` and `qdot`, with the runtime's
+/// capped exponential (`runtime::passive`): `exp(min(x, C)) · (1 + max(x − C, 0))` is `exp(x)`
+/// up to the cap `C` and its tangent line beyond.
 fn passive_expression(p: &OsimPassive) -> String {
     // Parenthesise every number so negative ones read as they should.
     let n = |v: f64| format!("({})", num(v));
+    let cap = n(runtime::passive::EXPONENT_CAP);
+    let capped_exp = |k: f64, at: f64| {
+        let x = format!("{}*(q-{})", n(k), n(at));
+        format!("exp(min({x},{cap}))*(1+max({x}-{cap},0))")
+    };
     format!(
-        "{}+{}*exp({}*(q-{}))+{}*exp({}*(q-{}))-{}*qdot",
+        "{}+{}*{}+{}*{}-{}*qdot",
         n(p.k0),
         n(p.k1),
-        n(p.k2),
-        n(p.theta),
+        capped_exp(p.k2, p.theta),
         n(p.k3),
-        n(p.k4),
-        n(p.phi),
+        capped_exp(p.k4, p.phi),
         n(p.damping)
     )
 }
@@ -736,7 +741,9 @@ mod tests {
         assert!((range[0] + std::f64::consts::FRAC_PI_2).abs() < 1e-15);
         assert!((range[1] - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
         assert!(text.contains(
-            "<expression>(0.5)+(-2)*exp((5)*(q-(1)))+(3)*exp((-4)*(q-(-0.5)))-(0.1)*qdot</expression>"
+            "<expression>(0.5)+(-2)*exp(min((5)*(q-(1)),(30)))*(1+max((5)*(q-(1))-(30),0))\
+             +(3)*exp(min((-4)*(q-(-0.5)),(30)))*(1+max((-4)*(q-(-0.5))-(30),0))\
+             -(0.1)*qdot</expression>"
         ));
         assert!(text.contains("<coordinate>shoulder</coordinate>"));
     }
