@@ -156,13 +156,10 @@ fn initial_state_is_isometric_for_every_muscle() {
     }
 }
 
-/// Simulated time of the long runs: the thesis's 1.68 s in release builds, 0.02 s in debug.
+/// Simulated time of the long runs: the full duration in every build (the generated code and
+/// the runtime are optimised in test builds, see the workspace Cargo.toml; about 3 s).
 fn long(duration: f64) -> f64 {
-    if cfg!(debug_assertions) {
-        0.02
-    } else {
-        duration
-    }
+    duration
 }
 
 #[test]
@@ -231,9 +228,6 @@ fn quiet_standing_settles_on_body_weight() {
     })
     .unwrap();
     assert!(rec.states.iter().all(|v| v.is_finite()));
-    if cfg!(debug_assertions) {
-        return;
-    }
     let (right, left) = contact_sides(sys);
     let mut worst = 0.0f64;
     for i in 0..rec.len() {
@@ -265,47 +259,5 @@ fn quiet_standing_settles_on_body_weight() {
     assert!(
         support_force < 0.05 * weight,
         "support force {support_force} N"
-    );
-}
-
-/// Time per derivative evaluation, printed: `cargo test --release -p integration-tests --test
-/// musculoskeletal_kudo2seg -- --ignored --nocapture`.
-#[test]
-#[ignore = "timing, run in release with --nocapture"]
-fn derivative_timing() {
-    let sys = model();
-    let q = standing_q(sys, 0.1);
-    let init = initial_state(sys, &q, &[0.0; 24], &[0.05; 90]).unwrap();
-    let mut ode = MusculoskeletalOde::new(sys, Box::new(ConstantStimulation(0.05)));
-    let mut dx = vec![0.0; ode.dim()];
-    let calls = 20_000;
-    let start = std::time::Instant::now();
-    for i in 0..calls {
-        ode.derivative(1e-6 * i as f64, &init.x, &mut dx).unwrap();
-    }
-    let total = start.elapsed() / calls;
-    let mut length = vec![0.0; 90];
-    let mut speed = vec![0.0; 90];
-    let start = std::time::Instant::now();
-    for _ in 0..calls {
-        sys.muscle_paths(&q, &init.x[24..48], &mut length, &mut speed);
-    }
-    let paths = start.elapsed() / calls;
-    let mut udot = vec![0.0; 24];
-    let tensions = ode.outputs().tensions.clone();
-    let start = std::time::Instant::now();
-    for _ in 0..calls {
-        sys.accelerations(
-            &q,
-            &init.x[24..48],
-            &[0.0; 24],
-            &[[0.0; 3]; 10],
-            &tensions,
-            &mut udot,
-        );
-    }
-    let accelerations = start.elapsed() / calls;
-    eprintln!(
-        "kudo2seg derivative: {total:?} per call (muscle paths {paths:?}, accelerations {accelerations:?})"
     );
 }
