@@ -117,12 +117,9 @@ fn momentum(sys: &dyn runtime::system::System, tree: &Tree, x: &[f64]) -> [f64; 
     sys.body_poses(&qm, &mut pm);
     let r = pose[0].rotation;
     // Ω = Ṙ Rᵀ (skew), ω in ground.
-    let mut rdot = [[0.0; 3]; 3];
-    for a in 0..3 {
-        for b in 0..3 {
-            rdot[a][b] = (pp[0].rotation[a][b] - pm[0].rotation[a][b]) / (2.0 * h);
-        }
-    }
+    let rdot: [[f64; 3]; 3] = std::array::from_fn(|a| {
+        std::array::from_fn(|b| (pp[0].rotation[a][b] - pm[0].rotation[a][b]) / (2.0 * h))
+    });
     let omega_skew = |a: usize, b: usize| (0..3).map(|k| rdot[a][k] * r[b][k]).sum::<f64>();
     let w = [omega_skew(2, 1), omega_skew(0, 2), omega_skew(1, 0)];
     let com = sys.center_of_mass(q);
@@ -131,15 +128,14 @@ fn momentum(sys: &dyn runtime::system::System, tree: &Tree, x: &[f64]) -> [f64; 
     let v: Vec<f64> = (0..3).map(|c| (com_p[c] - com_m[c]) / (2.0 * h)).collect();
     let m = body.mass;
     // I_ground = R I Rᵀ.
-    let mut i_g = [[0.0; 3]; 3];
-    for a in 0..3 {
-        for b in 0..3 {
-            i_g[a][b] = (0..3)
+    let i_g: [[f64; 3]; 3] = std::array::from_fn(|a| {
+        std::array::from_fn(|b| {
+            (0..3)
                 .flat_map(|k| (0..3).map(move |l| (k, l)))
                 .map(|(k, l)| r[a][k] * body.inertia[k][l] * r[b][l])
-                .sum();
-        }
-    }
+                .sum()
+        })
+    });
     let iw: Vec<f64> = (0..3)
         .map(|a| (0..3).map(|b| i_g[a][b] * w[b]).sum())
         .collect();
