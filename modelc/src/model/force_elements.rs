@@ -4,7 +4,7 @@
 
 use super::diagnostics::{did_you_mean, list, Report, Span};
 use super::syntax::{self, Fields, Node, NodeKind, Table};
-use super::validate::{Decls, Name, Names};
+use super::validate::{positive, reference, Decls, Name, Names};
 use runtime::tree::Vec3;
 
 /// One `[[muscles]]` entry.
@@ -102,24 +102,6 @@ fn in_range(
             None
         }
     }
-}
-
-fn positive(node: &Node, what: &str, report: &mut Report) -> Option<f64> {
-    let v = syntax::number(node, what, report)?;
-    if v > 0.0 {
-        Some(v)
-    } else {
-        report.error(node.span, format!("{what} must be positive, found {v}"));
-        None
-    }
-}
-
-fn reference(node: &Node, what: &str, report: &mut Report) -> Option<Name> {
-    let text = syntax::string(node, what, report)?;
-    Some(Name {
-        text,
-        span: node.span,
-    })
 }
 
 pub(super) fn decode_muscle(

@@ -250,7 +250,7 @@ fn name(node: &Node, what: &str, report: &mut Report) -> Option<Name> {
 }
 
 /// A reference to a name defined elsewhere (resolved later).
-fn reference(node: &Node, what: &str, report: &mut Report) -> Option<Name> {
+pub(super) fn reference(node: &Node, what: &str, report: &mut Report) -> Option<Name> {
     let text = syntax::string(node, what, report)?;
     Some(Name {
         text,
@@ -259,7 +259,7 @@ fn reference(node: &Node, what: &str, report: &mut Report) -> Option<Name> {
 }
 
 /// A finite number greater than zero.
-fn positive(node: &Node, what: &str, report: &mut Report) -> Option<f64> {
+pub(super) fn positive(node: &Node, what: &str, report: &mut Report) -> Option<f64> {
     let value = syntax::number(node, what, report)?;
     if value > 0.0 {
         Some(value)
