@@ -139,7 +139,63 @@ struct Report {
     peers: BTreeMap<String, Peers>,
     peer_setup: Option<Result<PeerSetup, String>>,
     build: Option<Result<BuildTime, String>>,
+    /// Trunk linked-rigid-body fitting: (model, frames fitted per second).
+    trunk_fit: Vec<(String, f64)>,
+    /// kudo2seg for 1.68 s: our wall time (s) and OpenSim's run of the exported `.osim`.
+    msk: Option<Result<(f64, crate::crosscheck_osim::ForwardTiming), String>>,
     load_after: String,
+}
+
+/// The musculoskeletal model of the simulation comparison, its duration and stimulation.
+const MSK_MODEL: &str = "kudo2seg";
+const MSK_DURATION: f64 = 1.68;
+const MSK_STIM: f64 = 0.05;
+
+/// Our 1.68 s simulation of kudo2seg (release `nmsim simulate`, default tolerance, constant
+/// stimulation 0.05) and OpenSim's forward simulation of the exported `.osim` (same
+/// excitation, accuracy 1e-3), in the same run.
+fn msk_comparison(
+    nmsim: &Path,
+    python: &Path,
+    bench_dir: &Path,
+) -> Result<(f64, crate::crosscheck_osim::ForwardTiming), String> {
+    let out_dir = bench_dir.join(format!("sim-{MSK_MODEL}"));
+    let start = std::time::Instant::now();
+    Command::new(nmsim)
+        .args(["simulate", "--model", MSK_MODEL, "--no-progress"])
+        .args(["--constant-stim", &MSK_STIM.to_string()])
+        .args(["--duration", &MSK_DURATION.to_string()])
+        .arg("--out-dir")
+        .arg(&out_dir)
+        .status_ok("nmsim simulate")?;
+    let ours = start.elapsed().as_secs_f64();
+    let osim = bench_dir.join(format!("{MSK_MODEL}.osim"));
+    crate::crosscheck_osim::export_osim(nmsim, MSK_MODEL, &osim)?;
+    let opensim = crate::crosscheck_osim::opensim_forward(python, &osim, MSK_DURATION, 1e-3, 1)?;
+    Ok((ours, opensim))
+}
+
+/// Frames in one iteration of `trunk/benches/fit.rs` (its `n_frame`).
+const TRUNK_BENCH_FRAMES: f64 = 100.0;
+
+/// Runs the trunk fitting benchmark and returns frames fitted per second per model.
+fn trunk_fit(root: &Path, bench_dir: &Path) -> Result<Vec<(String, f64)>, String> {
+    let home = bench_dir.join("criterion-trunk");
+    if home.exists() {
+        std::fs::remove_dir_all(&home)
+            .map_err(|e| format!("cannot remove {}: {e}", home.display()))?;
+    }
+    cargo(root)
+        .args(["bench", "-p", "trunk", "--bench", "fit"])
+        .env("CRITERION_HOME", &home)
+        .status_ok("cargo bench -p trunk")?;
+    ["M1", "M2", "M3", "M6"]
+        .iter()
+        .map(|m| {
+            let file = home.join("lrb_fit").join(m).join("new/estimates.json");
+            median_ns(&file).map(|ns| (m.to_string(), TRUNK_BENCH_FRAMES / (ns * 1e-9)))
+        })
+        .collect()
 }
 
 /// Runs the benchmarks and writes (or prints) the report.
@@ -226,6 +282,18 @@ pub fn run(options: &Options) -> Result<(), String> {
         peer_setup = Some(setup);
     }
 
+    let msk = (options.peers && generated_models.iter().any(|m| m == MSK_MODEL)).then(|| {
+        eprintln!("== {MSK_MODEL} simulation: ours and OpenSim");
+        let python = target.join("bench-venv").join("bin").join("python");
+        msk_comparison(&target.join("release").join("nmsim"), &python, &bench_dir)
+    });
+
+    eprintln!("== trunk fitting (criterion)");
+    let trunk_fit = trunk_fit(&root, &bench_dir).unwrap_or_else(|e| {
+        eprintln!("trunk benchmark failed: {e}");
+        Vec::new()
+    });
+
     let build = options.build_time.then(|| {
         eprintln!("== build time of generated/");
         build_time(&root, &bench_dir)
@@ -240,6 +308,8 @@ pub fn run(options: &Options) -> Result<(), String> {
         peers,
         peer_setup,
         build,
+        trunk_fit,
+        msk,
         load_after: load_average(),
     };
     let section = render(&report);
@@ -942,6 +1012,51 @@ fn render(r: &Report) -> String {
         );
     }
     s.push('\n');
+
+    let _ = writeln!(
+        s,
+        "## Trunk kinematics: frames fitted per second\n\n\
+         Warm-started per-frame Levenberg–Marquardt on 100 frames of the deformable synthetic \
+         trunk (70 markers, 1 mm noise), criterion median (`trunk/benches/fit.rs`).\n\n\
+         | model | frames/s |\n|---|---:|"
+    );
+    for (model, rate) in &r.trunk_fit {
+        let _ = writeln!(s, "| {model} | {rate:.0} |");
+    }
+    if r.trunk_fit.is_empty() {
+        let _ = writeln!(s, "| (not measured) | |");
+    }
+    s.push('\n');
+
+    let _ = writeln!(
+        s,
+        "## Musculoskeletal simulation: {MSK_MODEL}, {MSK_DURATION} s\n\n\
+         Ours: release `nmsim simulate --model {MSK_MODEL} --constant-stim {MSK_STIM}` \
+         (Dormand–Prince, default tolerance, with ground contact and passive moments), wall \
+         time including output. OpenSim 4.6: the exported `.osim` (Millard muscles, no contact, \
+         excitation {MSK_STIM}, accuracy 1e-3), integration wall time.\n"
+    );
+    match &r.msk {
+        Some(Ok((ours, opensim))) => {
+            let _ = writeln!(
+                s,
+                "| | wall time (s) | steps |\n|---|---:|---:|\n| ours | {ours:.2} | |\n\
+                 | OpenSim 4.6 | {:.2} | {} |\n\nOpenSim / ours = {:.1} (target: at least 100).\n",
+                opensim.seconds,
+                opensim.steps,
+                opensim.seconds / ours
+            );
+        }
+        Some(Err(e)) => {
+            let _ = writeln!(s, "Failed: `{}`\n", first_line(e));
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "Not measured in this run (no peers or no `{MSK_MODEL}`).\n"
+            );
+        }
+    }
 
     let _ = writeln!(s, "## Build time of `generated/`\n");
     match &r.build {

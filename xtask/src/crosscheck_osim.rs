@@ -157,7 +157,6 @@ pub fn crosscheck(
 }
 
 /// Result of one OpenSim forward simulation.
-#[allow(dead_code)] // called by the benchmarks once they are wired to it
 #[derive(Clone, Debug, PartialEq)]
 pub struct ForwardTiming {
     /// Wall time of the integration (s), the best of the repeats.
@@ -171,19 +170,8 @@ pub struct ForwardTiming {
 /// Simulate the exported model `osim` forward with OpenSim for `duration` seconds at
 /// integrator accuracy `accuracy` (constant excitation 0.05 on every muscle, from rest at the
 /// default configuration; no ground contact, so the model falls), installing OpenSim into
-/// `python`'s virtual environment if needed, and return the integration's wall time (s).
-#[allow(dead_code)] // called by the benchmarks once they are wired to it
-pub fn opensim_forward_seconds(
-    python: &Path,
-    osim: &Path,
-    duration: f64,
-    accuracy: f64,
-) -> Result<f64, String> {
-    opensim_forward(python, osim, duration, accuracy, 1).map(|t| t.seconds)
-}
-
-/// [`opensim_forward_seconds`] with the step count and setup time, best of `repeats` runs.
-#[allow(dead_code)] // called by the benchmarks once they are wired to it
+/// `python`'s virtual environment if needed: the integration's wall time (best of `repeats`
+/// runs), steps and setup time.
 pub fn opensim_forward(
     python: &Path,
     osim: &Path,
@@ -218,7 +206,6 @@ pub fn opensim_forward(
 }
 
 /// `xtask/bench/osim_forward.py`.
-#[allow(dead_code)] // called by the benchmarks once they are wired to it
 fn forward_script() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("bench")
