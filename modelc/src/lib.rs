@@ -10,9 +10,6 @@ pub mod expr;
 pub mod kane;
 pub mod model;
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
 /// A compiled model: the generated module's source and statistics.
 pub struct Compiled {
     /// Model name (module name under `generated/src/`).
@@ -71,26 +68,4 @@ fn separate_items(text: &str) -> String {
         previous = line;
     }
     out
-}
-
-/// Formats with `rustfmt` when it is installed (used for the small generated registry, which
-/// `cargo fmt --check` sees); `None` if it is not available or fails.
-pub fn rustfmt(text: &str) -> Option<String> {
-    let mut child = Command::new("rustfmt")
-        .args(["--edition", "2021", "--emit", "stdout", "--quiet"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .ok()?;
-    let mut stdin = child.stdin.take()?;
-    let input = text.to_string();
-    let writer = std::thread::spawn(move || stdin.write_all(input.as_bytes()));
-    let output = child.wait_with_output().ok()?;
-    writer.join().ok()?.ok()?;
-    if output.status.success() {
-        String::from_utf8(output.stdout).ok()
-    } else {
-        None
-    }
 }

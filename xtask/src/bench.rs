@@ -3,7 +3,7 @@
 //!
 //! One run measures, in this order:
 //! 1. modelc per model file: `modelc::compile` wall time (best of a few runs) and its stages
-//!    (parse + validate + lower, Kane derivation, emission, rustfmt), the generated line count
+//!    (parse + validate + lower, Kane derivation, emission), the generated line count
 //!    and operation count;
 //! 2. criterion benchmarks of the `nmsim-benches` crate (`benches/benches/dynamics.rs`): mass
 //!    matrix, forcing, sparse solve and forward dynamics of every generated model;
@@ -63,7 +63,6 @@ struct ModelcTiming {
     parse_s: f64,
     derive_s: f64,
     emit_s: f64,
-    rustfmt_s: f64,
     lines: usize,
     bytes: usize,
     operations: usize,
@@ -217,8 +216,8 @@ pub fn run(options: &Options) -> Result<(), String> {
     for path in model_files(&root)? {
         let t = time_modelc(&root, &path)?;
         eprintln!(
-            "{:<20} compile {:>8.3} s (parse {:.3}, derive {:.3}, emit {:.3}, rustfmt {:.3}), {} lines",
-            t.name, t.compile_s, t.parse_s, t.derive_s, t.emit_s, t.rustfmt_s, t.lines
+            "{:<20} compile {:>8.3} s (parse {:.3}, derive {:.3}, emit {:.3}), {} lines",
+            t.name, t.compile_s, t.parse_s, t.derive_s, t.emit_s, t.lines
         );
         modelc.push(t);
     }
@@ -428,8 +427,7 @@ fn time_modelc(root: &Path, path: &Path) -> Result<ModelcTiming, String> {
         source_file: rel.clone(),
         description: model.description().map(str::to_string),
     };
-    let (emit_s, (text, _)) = best_of(runs, || modelc::emit::emit(&tree, &equations, &origin));
-    let (rustfmt_s, _) = best_of(runs, || modelc::rustfmt(&text));
+    let (emit_s, _) = best_of(runs, || modelc::emit::emit(&tree, &equations, &origin));
     Ok(ModelcTiming {
         name: compiled.name.clone(),
         source_file: rel,
@@ -440,7 +438,6 @@ fn time_modelc(root: &Path, path: &Path) -> Result<ModelcTiming, String> {
         parse_s,
         derive_s,
         emit_s,
-        rustfmt_s,
         lines: compiled.source.lines().count(),
         bytes: compiled.source.len(),
         operations: compiled.stats.operations.iter().map(|(_, n)| n).sum(),
@@ -987,15 +984,15 @@ fn render(r: &Report) -> String {
          Release build of `modelc`, wall time, best of the runs shown. `compile` is \
          `modelc::compile` (everything); the stages are timed separately: parse (TOML, \
          validation, lowering to the tree and the force elements), Kane derivation (with the \
-         force elements), emission, rustfmt; their sum should be close to `compile`. Lines, \
+         force elements), emission (prettyplease formatting included); their sum should be close to `compile`. Lines, \
          bytes and operations of the generated module.\n\n\
-         | model | DOF | compile (s) | parse | derive | emit | rustfmt | sum | runs | lines | bytes | operations |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+         | model | DOF | compile (s) | parse | derive | emit | sum | runs | lines | bytes | operations |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for t in &r.modelc {
         let _ = writeln!(
             s,
-            "| {} (`{}`) | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
+            "| {} (`{}`) | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {} |",
             t.name,
             t.source_file,
             t.n_q,
@@ -1003,8 +1000,7 @@ fn render(r: &Report) -> String {
             t.parse_s,
             t.derive_s,
             t.emit_s,
-            t.rustfmt_s,
-            t.parse_s + t.derive_s + t.emit_s + t.rustfmt_s,
+            t.parse_s + t.derive_s + t.emit_s,
             t.runs,
             t.lines,
             t.bytes,

@@ -103,18 +103,18 @@ fn registry(modules: &[String]) -> String {
     for m in modules {
         let _ = writeln!(s, "#[rustfmt::skip]\npub mod {m};");
     }
-    s.push_str("\n/// Every generated model.\npub fn systems() -> &'static [&'static dyn System] {\n    &[");
-    let entries: Vec<String> = modules
-        .iter()
-        .map(|m| format!("&{m}::{}", modelc::emit::camel_case(m)))
-        .collect();
-    s.push_str(&entries.join(", "));
+    // Written in rustfmt's layout (one entry per line), so that `cargo fmt --check` passes
+    // without running rustfmt here.
+    s.push_str("\n/// Every generated model.\npub fn systems() -> &'static [&'static dyn System] {\n    &[\n");
+    for m in modules {
+        let _ = writeln!(s, "        &{m}::{},", modelc::emit::camel_case(m));
+    }
     s.push_str(
-        "]\n}\n\n/// The generated model called `name`, if there is one.\n\
+        "    ]\n}\n\n/// The generated model called `name`, if there is one.\n\
          pub fn find(name: &str) -> Option<&'static dyn System> {\n    \
          systems().iter().copied().find(|s| s.name() == name)\n}\n",
     );
-    modelc::rustfmt(&s).unwrap_or(s)
+    s
 }
 
 /// Regenerates (`check == false`) or verifies (`check == true`) every generated file.
