@@ -213,3 +213,151 @@ pub fn fixed_mut<T, const N: usize>(s: &mut [T]) -> &mut [T; N] {
 fn length_mismatch(got: usize, expected: usize) -> ! {
     panic!("slice of length {got} passed where the model needs {expected}")
 }
+
+/// Implements [`System`] for a generated model's unit struct `$ty` from the items of its
+/// module: the constants (`COORDINATES`, `COORDINATE_PARENTS`, `BODIES`, `POINTS`,
+/// `FORCE_POINTS`, `TOTAL_MASS`, `N_MUSCLES`, `MUSCLES`, `MUSCLE_PARAMS`, `CONTACT_POINTS`,
+/// `PASSIVE_MOMENTS`) and the fixed-array functions (`mass_matrix`, `forcing`,
+/// `accelerations`, `muscle_paths`, `contact_kinematics`, `body_poses`, `point_positions`,
+/// `point_velocities`, `energy`, `center_of_mass`), which the macro names at the call site.
+/// Each method checks the slice lengths once ([`fixed`]) and calls the fixed-array function.
+#[macro_export]
+macro_rules! impl_generated_system {
+    ($ty:ident, $name:literal, $source:literal) => {
+        impl $crate::system::System for $ty {
+            fn name(&self) -> &'static str {
+                $name
+            }
+            fn source_file(&self) -> &'static str {
+                $source
+            }
+            fn coordinate_names(&self) -> &'static [&'static str] {
+                &COORDINATES
+            }
+            fn coordinate_parents(&self) -> &'static [Option<usize>] {
+                &COORDINATE_PARENTS
+            }
+            fn body_names(&self) -> &'static [&'static str] {
+                &BODIES
+            }
+            fn point_names(&self) -> &'static [&'static str] {
+                &POINTS
+            }
+            fn force_points(&self) -> &'static [usize] {
+                &FORCE_POINTS
+            }
+            fn total_mass(&self) -> f64 {
+                TOTAL_MASS
+            }
+            fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
+                mass_matrix($crate::system::fixed(q), $crate::system::fixed_mut(m))
+            }
+            fn forcing(
+                &self,
+                q: &[f64],
+                u: &[f64],
+                tau: &[f64],
+                point_forces: &[[f64; 3]],
+                f: &mut [f64],
+            ) {
+                use $crate::system::{fixed, fixed_mut};
+                forcing(
+                    fixed(q),
+                    fixed(u),
+                    fixed(tau),
+                    fixed(point_forces),
+                    &[0.0; N_MUSCLES],
+                    fixed_mut(f),
+                )
+            }
+            fn forcing_with_tensions(
+                &self,
+                q: &[f64],
+                u: &[f64],
+                tau: &[f64],
+                point_forces: &[[f64; 3]],
+                tensions: &[f64],
+                f: &mut [f64],
+            ) {
+                use $crate::system::{fixed, fixed_mut};
+                forcing(
+                    fixed(q),
+                    fixed(u),
+                    fixed(tau),
+                    fixed(point_forces),
+                    fixed(tensions),
+                    fixed_mut(f),
+                )
+            }
+            fn accelerations(
+                &self,
+                q: &[f64],
+                u: &[f64],
+                tau: &[f64],
+                point_forces: &[[f64; 3]],
+                tensions: &[f64],
+                udot: &mut [f64],
+            ) {
+                use $crate::system::{fixed, fixed_mut};
+                accelerations(
+                    fixed(q),
+                    fixed(u),
+                    fixed(tau),
+                    fixed(point_forces),
+                    fixed(tensions),
+                    fixed_mut(udot),
+                )
+            }
+            fn muscle_names(&self) -> &'static [&'static str] {
+                &MUSCLES
+            }
+            fn muscle_params(&self) -> &'static [$crate::muscle::MuscleParams] {
+                &MUSCLE_PARAMS
+            }
+            fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
+                use $crate::system::{fixed, fixed_mut};
+                muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
+            }
+            fn contact_points(&self) -> &'static [usize] {
+                &CONTACT_POINTS
+            }
+            fn contact_kinematics(
+                &self,
+                q: &[f64],
+                u: &[f64],
+                positions: &mut [[f64; 3]],
+                velocities: &mut [[f64; 3]],
+            ) {
+                use $crate::system::{fixed, fixed_mut};
+                contact_kinematics(
+                    fixed(q),
+                    fixed(u),
+                    fixed_mut(positions),
+                    fixed_mut(velocities),
+                )
+            }
+            fn passive_moments(&self) -> &'static [(usize, $crate::passive::PassiveMoment)] {
+                &PASSIVE_MOMENTS
+            }
+            fn body_poses(&self, q: &[f64], poses: &mut [$crate::system::Pose]) {
+                body_poses($crate::system::fixed(q), $crate::system::fixed_mut(poses))
+            }
+            fn point_positions(&self, q: &[f64], positions: &mut [[f64; 3]]) {
+                point_positions(
+                    $crate::system::fixed(q),
+                    $crate::system::fixed_mut(positions),
+                )
+            }
+            fn point_velocities(&self, q: &[f64], u: &[f64], velocities: &mut [[f64; 3]]) {
+                use $crate::system::{fixed, fixed_mut};
+                point_velocities(fixed(q), fixed(u), fixed_mut(velocities))
+            }
+            fn energy(&self, q: &[f64], u: &[f64]) -> $crate::system::Energy {
+                energy($crate::system::fixed(q), $crate::system::fixed(u))
+            }
+            fn center_of_mass(&self, q: &[f64]) -> [f64; 3] {
+                center_of_mass($crate::system::fixed(q))
+            }
+        }
+    };
+}

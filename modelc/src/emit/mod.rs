@@ -217,7 +217,7 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let tokens = quote! {
         use runtime::muscle::MuscleParams;
         use runtime::passive::PassiveMoment;
-        use runtime::system::{fixed, fixed_mut, Energy, Pose, System};
+        use runtime::system::{Energy, Pose};
 
         /// Number of coordinates (and of generalised speeds).
         pub const N_Q: usize = #n_lit;
@@ -331,97 +331,11 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             #com_body
         }
 
-        /// The model as a [`System`].
+        /// The model as a [`runtime::system::System`].
         #[derive(Clone, Copy, Debug, Default)]
         pub struct #struct_name;
 
-        impl System for #struct_name {
-            fn name(&self) -> &'static str {
-                #model_name
-            }
-            fn source_file(&self) -> &'static str {
-                #source_file
-            }
-            fn coordinate_names(&self) -> &'static [&'static str] {
-                &COORDINATES
-            }
-            fn coordinate_parents(&self) -> &'static [Option<usize>] {
-                &COORDINATE_PARENTS
-            }
-            fn body_names(&self) -> &'static [&'static str] {
-                &BODIES
-            }
-            fn point_names(&self) -> &'static [&'static str] {
-                &POINTS
-            }
-            fn force_points(&self) -> &'static [usize] {
-                &FORCE_POINTS
-            }
-            fn total_mass(&self) -> f64 {
-                TOTAL_MASS
-            }
-            fn mass_matrix(&self, q: &[f64], m: &mut [f64]) {
-                mass_matrix(fixed(q), fixed_mut(m))
-            }
-            fn forcing(&self, q: &[f64], u: &[f64], tau: &[f64], point_forces: &[[f64; 3]], f: &mut [f64]) {
-                forcing(fixed(q), fixed(u), fixed(tau), fixed(point_forces), &[0.0; N_MUSCLES], fixed_mut(f))
-            }
-            fn forcing_with_tensions(
-                &self,
-                q: &[f64],
-                u: &[f64],
-                tau: &[f64],
-                point_forces: &[[f64; 3]],
-                tensions: &[f64],
-                f: &mut [f64],
-            ) {
-                forcing(fixed(q), fixed(u), fixed(tau), fixed(point_forces), fixed(tensions), fixed_mut(f))
-            }
-            fn accelerations(
-                &self,
-                q: &[f64],
-                u: &[f64],
-                tau: &[f64],
-                point_forces: &[[f64; 3]],
-                tensions: &[f64],
-                udot: &mut [f64],
-            ) {
-                accelerations(fixed(q), fixed(u), fixed(tau), fixed(point_forces), fixed(tensions), fixed_mut(udot))
-            }
-            fn muscle_names(&self) -> &'static [&'static str] {
-                &MUSCLES
-            }
-            fn muscle_params(&self) -> &'static [MuscleParams] {
-                &MUSCLE_PARAMS
-            }
-            fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
-                muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
-            }
-            fn contact_points(&self) -> &'static [usize] {
-                &CONTACT_POINTS
-            }
-            fn contact_kinematics(&self, q: &[f64], u: &[f64], positions: &mut [[f64; 3]], velocities: &mut [[f64; 3]]) {
-                contact_kinematics(fixed(q), fixed(u), fixed_mut(positions), fixed_mut(velocities))
-            }
-            fn passive_moments(&self) -> &'static [(usize, PassiveMoment)] {
-                &PASSIVE_MOMENTS
-            }
-            fn body_poses(&self, q: &[f64], poses: &mut [Pose]) {
-                body_poses(fixed(q), fixed_mut(poses))
-            }
-            fn point_positions(&self, q: &[f64], positions: &mut [[f64; 3]]) {
-                point_positions(fixed(q), fixed_mut(positions))
-            }
-            fn point_velocities(&self, q: &[f64], u: &[f64], velocities: &mut [[f64; 3]]) {
-                point_velocities(fixed(q), fixed(u), fixed_mut(velocities))
-            }
-            fn energy(&self, q: &[f64], u: &[f64]) -> Energy {
-                energy(fixed(q), fixed(u))
-            }
-            fn center_of_mass(&self, q: &[f64]) -> [f64; 3] {
-                center_of_mass(fixed(q))
-            }
-        }
+        runtime::impl_generated_system!(#struct_name, #model_name, #source_file);
     };
 
     let file: syn::File = match syn::parse2(tokens) {
