@@ -2,6 +2,7 @@
 //! dynamics, Hill models, contact kinematics) at a fixed state: `cargo run --release -p
 //! nmsim-benches --example derivative_parts [MODEL]` (default kudo2seg). A diagnostic, not a
 //! benchmark of record: `cargo xtask bench` times the full derivative with criterion.
+use runtime::integrate::Ode;
 use runtime::musculoskeletal::*;
 use std::hint::black_box;
 use std::time::Instant;
