@@ -1,15 +1,19 @@
-//! Ordinary differential equation integrators: classical fixed-step Runge-Kutta ([`Rk4`]) and
-//! adaptive Dormand-Prince 5(4) with dense output ([`DormandPrince`]).
+//! Ordinary differential equation integrators: classical fixed-step Runge-Kutta ([`Rk4`]),
+//! adaptive Dormand-Prince 5(4) with dense output ([`DormandPrince`]), and, for stiff models,
+//! the adaptive Rosenbrock-W method ROS34PW2 ([`RosenbrockW`]) with a model-supplied Jacobian
+//! approximation ([`LinearlyImplicitOde`]).
 //!
-//! Both allocate their stage storage once, in `new(dim)`, and never again per step. A model
+//! All allocate their stage storage once, in `new(dim)`, and never again per step. A model
 //! implements [`Ode`]; its `derivative` may fail with an [`OdeError`] (for example a singular
 //! mass matrix), which the integrators pass on without losing the last good state.
 
 mod dopri5;
 mod rk4;
+mod rosenbrock;
 
 pub use dopri5::DormandPrince;
 pub use rk4::Rk4;
+pub use rosenbrock::{FiniteDifferenceJacobian, LinearlyImplicitOde, RosenbrockW};
 
 /// A first-order system `x' = f(t, x)` of fixed dimension.
 pub trait Ode {
