@@ -27,6 +27,9 @@
 //! [`FiniteDifferenceJacobian`] makes any small [`Ode`] usable with a dense forward-difference
 //! Jacobian and an LU solve.
 
+// The coefficients as published; index loops mirror the formulas.
+#![allow(clippy::excessive_precision, clippy::needless_range_loop)]
+
 use std::ops::ControlFlow;
 
 use super::{IntegrateError, IntegrationStats, Ode, OdeError};
