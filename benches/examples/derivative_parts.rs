@@ -2,7 +2,7 @@
 //! dynamics, Hill models, contact kinematics) at a fixed state: `cargo run --release -p
 //! nmsim-benches --example derivative_parts [MODEL]` (default kudo2seg). A diagnostic, not a
 //! benchmark of record: `cargo xtask bench` times the full derivative with criterion.
-use runtime::integrate::Ode;
+use runtime::integrate::{LinearlyImplicitOde, Ode};
 use runtime::musculoskeletal::*;
 use std::hint::black_box;
 use std::time::Instant;
@@ -42,6 +42,25 @@ fn main() {
     let mut dx = vec![0.0; x.len()];
     time("derivative", || {
         ode.derivative(0.0, black_box(&x), &mut dx).unwrap()
+    });
+    // The Rosenbrock-W step's extra work: one Jacobian update per step (every call here
+    // refreshes what is refreshed per step; the moment arms are refreshed every few steps),
+    // one shifted solve per stage.
+    ode.derivative(0.0, &x, &mut dx).unwrap();
+    let f0 = dx.clone();
+    time("update_jacobian", || {
+        ode.update_jacobian(0.0, black_box(&x), &f0).unwrap()
+    });
+    let mut shift = 1e-4;
+    let mut v = dx.clone();
+    time("solve_shifted (new shift)", || {
+        shift *= 1.000001;
+        v.copy_from_slice(&f0);
+        ode.solve_shifted(shift, &mut v).unwrap()
+    });
+    time("solve_shifted (same shift)", || {
+        v.copy_from_slice(&f0);
+        ode.solve_shifted(shift, &mut v).unwrap()
     });
     let (mut l, mut s) = (vec![0.0; nm], vec![0.0; nm]);
     time("muscle_paths", || {

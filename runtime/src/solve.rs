@@ -114,3 +114,69 @@ pub fn ltdl_solve(m: &[f64], n: usize, parents: &[Option<usize>], x: &mut [f64])
         x[i] = xi;
     }
 }
+
+/// Dense in-place LU factorisation of the row-major `n × n` matrix `a` with partial pivoting
+/// (row `k` swapped with row `pivots[k]`), for matrices without the tree pattern (the
+/// implicit integrators' iteration matrices). `Err(column)` when a pivot is exactly zero.
+#[allow(clippy::needless_range_loop)]
+pub fn lu_factor(a: &mut [f64], n: usize, pivots: &mut [usize]) -> Result<(), usize> {
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
+            .unwrap_or(k);
+        pivots[k] = p;
+        if a[p * n + k] == 0.0 {
+            return Err(k);
+        }
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+        }
+        for i in k + 1..n {
+            let l = a[i * n + k] / a[k * n + k];
+            a[i * n + k] = l;
+            for j in k + 1..n {
+                a[i * n + j] -= l * a[k * n + j];
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solve `A x = b` in place with the factors of [`lu_factor`].
+#[allow(clippy::needless_range_loop)]
+pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
+    for k in 0..n {
+        b.swap(k, pivots[k]);
+    }
+    for i in 0..n {
+        let s: f64 = (0..i).map(|j| lu[i * n + j] * b[j]).sum();
+        b[i] -= s;
+    }
+    for i in (0..n).rev() {
+        let s: f64 = (i + 1..n).map(|j| lu[i * n + j] * b[j]).sum();
+        b[i] = (b[i] - s) / lu[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lu_solves_a_system_that_needs_pivoting() {
+        let mut a = vec![0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
+        let orig = a.clone();
+        let mut p = vec![0; 3];
+        lu_factor(&mut a, 3, &mut p).unwrap();
+        let mut b = vec![1.0, 2.0, 3.0];
+        lu_solve(&a, 3, &p, &mut b);
+        for i in 0..3 {
+            let r: f64 = (0..3).map(|j| orig[i * 3 + j] * b[j]).sum();
+            assert!((r - [1.0, 2.0, 3.0][i]).abs() < 1e-12);
+        }
+        let mut singular = vec![1.0, 2.0, 2.0, 4.0];
+        assert_eq!(lu_factor(&mut singular, 2, &mut p[..2]), Err(1));
+    }
+}

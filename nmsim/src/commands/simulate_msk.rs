@@ -30,9 +30,9 @@ use plotters::prelude::*;
 use runtime::contact::anderson::static_height;
 use runtime::muscle::ACTIVATION_MIN;
 use runtime::musculoskeletal::{
-    contact_names, contact_sides, initial_state, simulate, ConstantStimulation, MusculoskeletalOde,
-    Outputs, PelvisSupportGains, ProfileStimulation, SimulationSettings, SimulationStats,
-    Stimulation, Support,
+    contact_names, contact_sides, initial_state, simulate, ConstantStimulation, Integrator,
+    MusculoskeletalOde, Outputs, PelvisSupportGains, ProfileStimulation, SimulationSettings,
+    SimulationStats, Stimulation, Support,
 };
 use runtime::stimulation::{parse_csv, THESIS_STRIDE};
 use runtime::system::System;
@@ -40,6 +40,16 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+
+/// Integration methods of `nmsim simulate-msk`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MskIntegrator {
+    /// Rosenbrock-W ROS34PW2, order 3, with the contact damping and the muscle states'
+    /// diagonal implicit (stiff-capable; the default)
+    Rosenbrock,
+    /// Explicit Dormand-Prince 5(4) (an independent check; held to small steps by stiffness)
+    Dopri5,
+}
 
 /// Arguments of `nmsim simulate-msk`.
 #[derive(Debug, clap::Args)]
@@ -65,10 +75,13 @@ pub struct SimulateMskArgs {
     /// Simulated time (s).
     #[arg(long, default_value_t = 1.68, allow_negative_numbers = true)]
     pub duration: f64,
-    /// Relative tolerance of the Dormand-Prince integrator.
+    /// Integration method.
+    #[arg(long, value_enum, default_value_t = MskIntegrator::Rosenbrock)]
+    pub integrator: MskIntegrator,
+    /// Relative tolerance of the integrator.
     #[arg(long, default_value_t = 1e-6)]
     pub rtol: f64,
-    /// Absolute tolerance of the Dormand-Prince integrator.
+    /// Absolute tolerance of the integrator.
     #[arg(long, default_value_t = 1e-8)]
     pub atol: f64,
     /// Interval between output rows (s).
@@ -374,6 +387,10 @@ pub fn run(args: &SimulateMskArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         rtol: args.rtol,
         atol: args.atol,
         h_max: None,
+        integrator: match args.integrator {
+            MskIntegrator::Rosenbrock => Integrator::RosenbrockW,
+            MskIntegrator::Dopri5 => Integrator::DormandPrince,
+        },
     };
     let mut ode = MusculoskeletalOde::new(sys, stimulation);
     if args.support {
@@ -623,6 +640,7 @@ mod tests {
             ramp: 0.0,
             no_mirror: false,
             duration: 0.01,
+            integrator: MskIntegrator::Rosenbrock,
             rtol: 1e-6,
             atol: 1e-8,
             output_step: 0.002,

@@ -366,6 +366,7 @@ impl DormandPrince {
                 return Err(IntegrateError::StepSizeUnderflow { t, h });
             }
             let last = t + 1.01 * h >= t1;
+            let wanted = h;
             if last {
                 h = t1 - t;
             }
@@ -401,6 +402,7 @@ impl DormandPrince {
                 stats.accepted += 1;
                 stats.t_end = t;
                 stats.last_step = h;
+                stats.next_step = wanted;
                 if on_accept(&self.dense, t, x).is_break() {
                     stats.stopped_early = t < t1;
                     return Ok(stats);

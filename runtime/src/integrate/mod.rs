@@ -84,6 +84,9 @@ pub struct IntegrationStats {
     pub t_end: f64,
     /// Whether the observer stopped the integration before the end time.
     pub stopped_early: bool,
-    /// Size of the last accepted step (0 if none), a good `h_init` for a continuation.
+    /// Size of the last accepted step (0 if none).
     pub last_step: f64,
+    /// The step size the controller proposes next (0 if none): the `h_init` for a
+    /// continuation. A last step shortened to land on the end time does not shrink it.
+    pub next_step: f64,
 }

@@ -265,6 +265,7 @@ impl RosenbrockW {
                 return Err(IntegrateError::StepSizeUnderflow { t, h });
             }
             let last = t + 1.01 * h >= t1;
+            let wanted = h;
             if last {
                 h = t1 - t;
             }
@@ -300,6 +301,7 @@ impl RosenbrockW {
                 stats.accepted += 1;
                 stats.t_end = t;
                 stats.last_step = h;
+                stats.next_step = wanted;
                 if observer(t, x).is_break() {
                     stats.stopped_early = t < t1;
                     return Ok(stats);
@@ -541,53 +543,12 @@ impl<O: Ode> LinearlyImplicitOde for FiniteDifferenceJacobian<O> {
                     self.lu[i * n + j] = identity - c * self.jacobian[i * n + j];
                 }
             }
-            lu_factor(&mut self.lu, n, &mut self.pivots)
+            crate::solve::lu_factor(&mut self.lu, n, &mut self.pivots)
                 .map_err(|col| OdeError::new(format!("I − hγJ is singular (column {col})")))?;
             self.factored_shift = Some(c);
         }
-        lu_solve(&self.lu, n, &self.pivots, v);
+        crate::solve::lu_solve(&self.lu, n, &self.pivots, v);
         Ok(())
-    }
-}
-
-/// In-place LU factorisation with partial pivoting (row `k` swapped with `pivots[k]`);
-/// `Err(column)` when a pivot is exactly zero.
-fn lu_factor(a: &mut [f64], n: usize, pivots: &mut [usize]) -> Result<(), usize> {
-    for k in 0..n {
-        let p = (k..n)
-            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
-            .unwrap_or(k);
-        pivots[k] = p;
-        if a[p * n + k] == 0.0 {
-            return Err(k);
-        }
-        if p != k {
-            for j in 0..n {
-                a.swap(k * n + j, p * n + j);
-            }
-        }
-        for i in k + 1..n {
-            let l = a[i * n + k] / a[k * n + k];
-            a[i * n + k] = l;
-            for j in k + 1..n {
-                a[i * n + j] -= l * a[k * n + j];
-            }
-        }
-    }
-    Ok(())
-}
-
-fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
-    for k in 0..n {
-        b.swap(k, pivots[k]);
-    }
-    for i in 0..n {
-        let s: f64 = (0..i).map(|j| lu[i * n + j] * b[j]).sum();
-        b[i] -= s;
-    }
-    for i in (0..n).rev() {
-        let s: f64 = (i + 1..n).map(|j| lu[i * n + j] * b[j]).sum();
-        b[i] = (b[i] - s) / lu[i * n + i];
     }
 }
 
@@ -790,19 +751,5 @@ mod tests {
             other => panic!("unexpected {other:?}"),
         }
         assert!(x.iter().all(|v| v.is_finite()));
-    }
-
-    #[test]
-    fn lu_solves_a_pivoting_system() {
-        let mut a = vec![0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
-        let orig = a.clone();
-        let mut p = vec![0; 3];
-        lu_factor(&mut a, 3, &mut p).unwrap();
-        let mut b = vec![1.0, 2.0, 3.0];
-        lu_solve(&a, 3, &p, &mut b);
-        for i in 0..3 {
-            let r: f64 = (0..3).map(|j| orig[i * 3 + j] * b[j]).sum();
-            assert!((r - [1.0, 2.0, 3.0][i]).abs() < 1e-12);
-        }
     }
 }

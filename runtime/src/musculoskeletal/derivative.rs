@@ -7,6 +7,7 @@ use crate::muscle::{evaluate, MuscleOutput, MuscleParams, MuscleState};
 use crate::system::System;
 use crate::tree::Vec3;
 
+use super::jacobian::StiffJacobian;
 use super::state::StateLayout;
 use super::stimulation::Stimulation;
 use super::support::Support;
@@ -115,6 +116,7 @@ pub struct MusculoskeletalOde<'a> {
     point_forces: Vec<Vec3>,
     qdot: Vec<f64>,
     scratch: Vec<f64>,
+    jacobian: StiffJacobian,
 }
 
 impl<'a> MusculoskeletalOde<'a> {
@@ -141,6 +143,7 @@ impl<'a> MusculoskeletalOde<'a> {
             point_forces: vec![[0.0; 3]; sys.force_points().len()],
             qdot: vec![0.0; n],
             scratch: vec![0.0; layout.dim()],
+            jacobian: StiffJacobian::new(n, layout.n_muscle, sys.contact_points().len()),
         }
     }
 
@@ -157,6 +160,12 @@ impl<'a> MusculoskeletalOde<'a> {
     /// The outputs of the last evaluation.
     pub fn outputs(&self) -> &Outputs {
         &self.outputs
+    }
+
+    /// For the Jacobian approximation ([`super::jacobian`]): the last evaluation's outputs,
+    /// the Jacobian storage and the support.
+    pub(super) fn jacobian_parts(&mut self) -> (&Outputs, &mut StiffJacobian, &Support) {
+        (&self.outputs, &mut self.jacobian, &self.support)
     }
 
     /// Replace the stimulation source.

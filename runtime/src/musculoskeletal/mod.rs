@@ -12,10 +12,14 @@
 //!   the rates ([`Outputs`]: muscle and contact forces, passive moments, ...).
 //! * [`support`]: spring-dampers on chosen coordinates ([`Support`]), for simulations that are
 //!   held up, such as quiet standing with the pelvis steadied but not carried.
-//! * [`simulate()`]: Dormand-Prince on an output grid, divergence reported by variable name;
+//! * [`jacobian`]: the stiff part of the Jacobian (contact damping through the mass matrix,
+//!   the muscle states' diagonal), which makes the ODE a
+//!   [`crate::integrate::LinearlyImplicitOde`] for the Rosenbrock-W integrator.
+//! * [`simulate()`]: Rosenbrock-W (default) or Dormand-Prince on an output grid, divergence reported by variable name;
 //!   [`Recording`] keeps a run in memory.
 
 pub mod derivative;
+pub mod jacobian;
 pub mod simulate;
 pub mod state;
 pub mod stimulation;
@@ -23,8 +27,8 @@ pub mod support;
 
 pub use derivative::{MusculoskeletalOde, Outputs};
 pub use simulate::{
-    fastest_variables, output_times, simulate, OutputCallback, Recording, SimulationError,
-    SimulationSettings, SimulationStats,
+    fastest_variables, output_times, simulate, Integrator, OutputCallback, Recording,
+    SimulationError, SimulationSettings, SimulationStats,
 };
 pub use state::{
     initial_fibre_length, initial_state, name_indices, state_names, InitialState,

@@ -1,13 +1,27 @@
-//! Forward simulation of a [`MusculoskeletalOde`] with Dormand-Prince, delivering the state and
-//! the outputs on a fixed time grid, and naming the state variables when it diverges.
+//! Forward simulation of a [`MusculoskeletalOde`] with the Rosenbrock-W method (default) or
+//! Dormand-Prince, delivering the state and the outputs on a fixed time grid, and naming the
+//! state variables when it diverges.
 
 use std::ops::ControlFlow;
 
-use crate::integrate::{DormandPrince, IntegrateError, IntegrationStats, Ode};
+use crate::integrate::{DormandPrince, IntegrateError, IntegrationStats, Ode, RosenbrockW};
 use crate::tree::Vec3;
 
 use super::derivative::{MusculoskeletalOde, Outputs};
 use super::state::{name_indices, StateLayout};
+
+/// The integration method of [`simulate`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Integrator {
+    /// Rosenbrock-W ROS34PW2 (order 3) with the stiff part of the Jacobian
+    /// ([`super::jacobian`]) treated implicitly: steps set by accuracy, not by the contact
+    /// damping and tendon stiffness.
+    #[default]
+    RosenbrockW,
+    /// Explicit Dormand-Prince 5(4): held to ~0.1 ms steps by the stiffness of contact and
+    /// tendons; kept as an independent check.
+    DormandPrince,
+}
 
 /// Settings of [`simulate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -16,16 +30,18 @@ pub struct SimulationSettings {
     pub duration: f64,
     /// Interval of the output grid (s); the last output is at `duration`.
     pub output_step: f64,
-    /// Relative tolerance of Dormand-Prince.
+    /// Relative tolerance of the integrator.
     pub rtol: f64,
-    /// Absolute tolerance of Dormand-Prince.
+    /// Absolute tolerance of the integrator.
     pub atol: f64,
     /// Largest step (s); `None` for the output interval.
     pub h_max: Option<f64>,
+    /// The integration method.
+    pub integrator: Integrator,
 }
 
 impl Default for SimulationSettings {
-    /// The thesis's 1.68 s, outputs every 2 ms, `rtol` 1e-6, `atol` 1e-8.
+    /// The thesis's 1.68 s, outputs every 2 ms, `rtol` 1e-6, `atol` 1e-8, Rosenbrock-W.
     fn default() -> Self {
         SimulationSettings {
             duration: 1.68,
@@ -33,6 +49,56 @@ impl Default for SimulationSettings {
             rtol: 1e-6,
             atol: 1e-8,
             h_max: None,
+            integrator: Integrator::RosenbrockW,
+        }
+    }
+}
+
+/// Either integrator, with the settings of one simulation.
+enum Stepper {
+    Rosenbrock(RosenbrockW),
+    DormandPrince(DormandPrince),
+}
+
+impl Stepper {
+    fn new(dim: usize, settings: &SimulationSettings) -> Self {
+        let h_max = Some(settings.h_max.unwrap_or(settings.output_step));
+        match settings.integrator {
+            Integrator::RosenbrockW => {
+                let mut r = RosenbrockW::new(dim);
+                r.rtol = settings.rtol;
+                r.atol = settings.atol;
+                r.h_max = h_max;
+                Stepper::Rosenbrock(r)
+            }
+            Integrator::DormandPrince => {
+                let mut dp = DormandPrince::new(dim);
+                dp.rtol = settings.rtol;
+                dp.atol = settings.atol;
+                dp.h_max = h_max;
+                Stepper::DormandPrince(dp)
+            }
+        }
+    }
+
+    fn integrate(
+        &mut self,
+        ode: &mut MusculoskeletalOde<'_>,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+    ) -> Result<IntegrationStats, IntegrateError> {
+        let mut go_on = |_: f64, _: &[f64]| ControlFlow::Continue(());
+        match self {
+            Stepper::Rosenbrock(r) => r.integrate(ode, t0, t1, x, &mut go_on),
+            Stepper::DormandPrince(dp) => dp.integrate(ode, t0, t1, x, &mut go_on),
+        }
+    }
+
+    fn set_h_init(&mut self, h: f64) {
+        match self {
+            Stepper::Rosenbrock(r) => r.h_init = Some(h),
+            Stepper::DormandPrince(dp) => dp.h_init = Some(h),
         }
     }
 }
@@ -172,7 +238,8 @@ pub fn output_times(settings: &SimulationSettings) -> Vec<f64> {
 /// What [`simulate`] calls at every output time: `(t, x, outputs)`; `Break` stops it.
 pub type OutputCallback<'c> = dyn FnMut(f64, &[f64], &Outputs) -> ControlFlow<()> + 'c;
 
-/// Integrate `ode` from the state `x` at t = 0 to `settings.duration` with Dormand-Prince,
+/// Integrate `ode` from the state `x` at t = 0 to `settings.duration` with
+/// `settings.integrator`,
 /// calling `on_output(t, x, outputs)` at every output time (`t = 0` first), with the outputs
 /// evaluated at that state. The integration restarts at each output time (continuing with the
 /// last step size), so outputs are exact states, not interpolants.
@@ -191,10 +258,7 @@ pub fn simulate(
     let layout = ode.layout();
     assert_eq!(x.len(), layout.dim(), "musculoskeletal state length");
     let times = output_times(settings);
-    let mut dp = DormandPrince::new(layout.dim());
-    dp.rtol = settings.rtol;
-    dp.atol = settings.atol;
-    dp.h_max = Some(settings.h_max.unwrap_or(settings.output_step));
+    let mut stepper = Stepper::new(layout.dim(), settings);
     let mut stats = SimulationStats::default();
     let failed = |ode: &mut MusculoskeletalOde<'_>, x: &[f64], e: IntegrateError| match e {
         IntegrateError::NonFinite { t, indices } => SimulationError::Diverged {
@@ -245,14 +309,14 @@ pub fn simulate(
     deliver(ode, 0.0, x, &mut stats)?;
     for w in times.windows(2) {
         let (t0, t1) = (w[0], w[1]);
-        let step: IntegrationStats = dp
-            .integrate(ode, t0, t1, x, &mut |_, _| ControlFlow::Continue(()))
+        let step: IntegrationStats = stepper
+            .integrate(ode, t0, t1, x)
             .map_err(|e| failed(ode, x, e))?;
         stats.accepted += step.accepted;
         stats.rejected += step.rejected;
         stats.evaluations += step.evaluations;
-        if step.last_step > 0.0 {
-            dp.h_init = Some(step.last_step);
+        if step.next_step > 0.0 {
+            stepper.set_h_init(step.next_step);
         }
         deliver(ode, t1, x, &mut stats)?;
     }

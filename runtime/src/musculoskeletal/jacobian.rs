@@ -1,0 +1,595 @@
+//! The stiff part of the musculoskeletal Jacobian, for the Rosenbrock-W integrator
+//! ([`crate::integrate::RosenbrockW`] through [`LinearlyImplicitOde`]).
+//!
+//! Where the stiffness is (finite-difference Jacobians of kudo2seg along a 1 s simulation at
+//! constant stimulation 0.05, eigenvalues by LAPACK): the largest eigenvalues, −1.5·10⁴ to
+//! −4.6·10⁴ s⁻¹, are real modes of the ankle and subtalar speeds: the contact model's vertical
+//! damping (963 N·s/m per point) and its friction slope (3000 N·s/m) acting on the light foot.
+//! Next come the CE lengths of muscles at low activation with stiff tendons (diagonal entries
+//! down to −1.9·10⁴ s⁻¹). With both removed, what is left is oscillatory at about
+//! 500–1200 rad/s (contact and tendon springs), which an explicit third-order step of 2 ms
+//! still resolves. So the approximation `W` holds exactly these parts:
+//!
+//! * `∂u'/∂u ≈ M⁻¹ C` with `C = Σ_c J_cᵀ D_c J_c − diag(support damping)`: `J_c` is contact
+//!   point `c`'s velocity Jacobian (the generated contact kinematics evaluated at unit speeds,
+//!   since the velocities are linear in `u`), `D_c` the derivative of its ground force with
+//!   respect to its own velocity (vertical damping of 5.12 while in contact; the exact 2×2
+//!   derivative of the smoothed friction 5.13–5.14 at the current normal force). `D_c` and the
+//!   support damping are negative semi-definite, so `M − hγC` is positive definite, and it has
+//!   the tree sparsity of `M` (every `J_c` is nonzero only on the ancestors of its foot), so
+//!   the tree-sparse `LᵀDL` of [`crate::solve`] factors it with no fill-in.
+//! * `∂activation'/∂activation` and `∂L_CE'/∂L_CE`: each muscle's own diagonal, by a forward
+//!   difference of its activation and contraction dynamics (one muscle evaluation each),
+//!   clipped at zero from above.
+//!
+//! Everything else (gravity, Coriolis terms, contact and tendon springs, the coupling between
+//! muscles and skeleton) is left to the method's explicit part: a W-method keeps its order for
+//! any `W`.
+
+// Index loops mirror the block formulas.
+#![allow(clippy::needless_range_loop)]
+
+use crate::contact::anderson::{damping_coefficient, vertical_force};
+use crate::contact::ContactParams;
+use crate::integrate::{LinearlyImplicitOde, OdeError};
+use crate::muscle::{activation_rate, contraction, MuscleParams};
+use crate::tree::Vec3;
+
+use super::derivative::MusculoskeletalOde;
+
+/// Largest change of any coordinate (rad or m) before the moment arms are recomputed.
+const ARM_REFRESH_DQ: f64 = 0.02;
+/// Most Jacobian updates between two computations of the moment arms.
+const ARM_REFRESH_AGE: usize = 4;
+/// Moment arms below this (m) are left out of the coupling.
+const ARM_NEGLIGIBLE: f64 = 1e-9;
+
+/// Storage of `W` and of the factorisation of its speed block, allocated once.
+#[derive(Clone, Debug)]
+pub(super) struct StiffJacobian {
+    mass: Vec<f64>,
+    damping: Vec<f64>,
+    /// `∂Q/∂q` of the contact springs and passive moments (`K`, row-major `n × n`).
+    stiffness: Vec<f64>,
+    /// Dense LU of the speed block of `I − cW` (see [`LinearlyImplicitOde::solve_shifted`]).
+    lu: Vec<f64>,
+    pivots: Vec<usize>,
+    factored_shift: Option<f64>,
+    d_activation: Vec<f64>,
+    d_l_ce: Vec<f64>,
+    /// `∂V_CE/∂L_MTU` per muscle (s⁻¹).
+    d_rate_d_mtu: Vec<f64>,
+    /// `∂F_SEE/∂L_CE` per muscle (N/m).
+    d_force_d_l_ce: Vec<f64>,
+    /// `∂F_SEE/∂L_MTU` per muscle (N/m): the tendon spring.
+    d_force_d_mtu: Vec<f64>,
+    /// Moment arms `R = −∂L_MTU/∂q`, row-major `n_muscle × n_q`, and per muscle the
+    /// coordinates with a non-negligible arm.
+    arms: Vec<f64>,
+    crossed: Vec<Vec<usize>>,
+    /// Where and how many updates ago the moment arms were computed.
+    arms_q: Vec<f64>,
+    arms_age: Option<usize>,
+    /// Which unit-speed probes give the moment arms and the contact Jacobians.
+    arm_probes: ColumnProbes,
+    contact_probes: ColumnProbes,
+    /// Contact velocity Jacobians, `columns[c * n + k] = ∂v_c/∂u_k`.
+    columns: Vec<Vec3>,
+    /// Per contact point, the coordinates its velocity depends on.
+    support_of: Vec<Vec<usize>>,
+    unit: Vec<f64>,
+    positions: Vec<Vec3>,
+    velocities: Vec<Vec3>,
+    lengths: Vec<f64>,
+    speeds: Vec<f64>,
+    rhs: Vec<f64>,
+    arm_v: Vec<f64>,
+}
+
+impl StiffJacobian {
+    pub(super) fn new(n: usize, n_muscle: usize, n_contact: usize) -> Self {
+        StiffJacobian {
+            mass: vec![0.0; n * n],
+            damping: vec![0.0; n * n],
+            stiffness: vec![0.0; n * n],
+            lu: vec![0.0; n * n],
+            pivots: vec![0; n],
+            factored_shift: None,
+            d_activation: vec![0.0; n_muscle],
+            d_l_ce: vec![0.0; n_muscle],
+            d_rate_d_mtu: vec![0.0; n_muscle],
+            d_force_d_l_ce: vec![0.0; n_muscle],
+            d_force_d_mtu: vec![0.0; n_muscle],
+            arms: vec![0.0; n_muscle * n],
+            crossed: vec![Vec::with_capacity(n); n_muscle],
+            arms_q: vec![0.0; n],
+            arms_age: None,
+            arm_probes: ColumnProbes::default(),
+            contact_probes: ColumnProbes::default(),
+            columns: vec![[0.0; 3]; n_contact * n],
+            support_of: vec![Vec::with_capacity(n); n_contact],
+            unit: vec![0.0; n],
+            positions: vec![[0.0; 3]; n_contact],
+            velocities: vec![[0.0; 3]; n_contact],
+            lengths: vec![0.0; n_muscle],
+            speeds: vec![0.0; n_muscle],
+            rhs: vec![0.0; n],
+            arm_v: vec![0.0; n_muscle],
+        }
+    }
+}
+
+/// Full passes (one probe per coordinate, to find the sparsity pattern) come every this many
+/// probe runs; the runs between probe several coordinates at once.
+const FULL_PASS_EVERY: usize = 64;
+
+/// Columns of a linear map `u ↦ y(u)` with a known sparsity pattern, from few evaluations
+/// (Curtis, Powell and Reid 1974): coordinates that no output row shares are probed together,
+/// `u = Σ_{k ∈ group} e_k`, and each row's value goes to the one coordinate of the group it
+/// depends on. The pattern comes from a full pass (one coordinate per probe), repeated every
+/// [`FULL_PASS_EVERY`] runs.
+#[derive(Clone, Debug, Default)]
+struct ColumnProbes {
+    /// Coordinates probed together.
+    groups: Vec<Vec<usize>>,
+    /// `owner[g * rows + r]`: the coordinate of group `g` row `r` depends on.
+    owner: Vec<Option<usize>>,
+    rows: usize,
+    runs: usize,
+    /// Scratch of [`ColumnProbes::colour`].
+    rows_of: Vec<Vec<usize>>,
+    used: Vec<Vec<bool>>,
+}
+
+impl ColumnProbes {
+    fn due_for_full_pass(&self) -> bool {
+        self.groups.is_empty() || self.runs.is_multiple_of(FULL_PASS_EVERY)
+    }
+
+    /// Evaluate every probe: `probe(columns, owners, u)` with unit speeds on `columns` in
+    /// `u` (zero elsewhere) evaluates the map and stores row `r`'s output under coordinate
+    /// `owners[r]` (skipping `None`); in a full pass `columns` is one coordinate and `owners`
+    /// is `None`: every row's output belongs to it.
+    fn run(
+        &mut self,
+        n: usize,
+        unit: &mut [f64],
+        mut probe: impl FnMut(&[usize], Option<&[Option<usize>]>, &[f64]),
+    ) {
+        if self.due_for_full_pass() {
+            for k in 0..n {
+                unit.fill(0.0);
+                unit[k] = 1.0;
+                probe(std::slice::from_ref(&k), None, unit);
+            }
+        } else {
+            let rows = self.rows;
+            for (g, group) in self.groups.iter().enumerate() {
+                unit.fill(0.0);
+                for &k in group {
+                    unit[k] = 1.0;
+                }
+                probe(group, Some(&self.owner[g * rows..(g + 1) * rows]), unit);
+            }
+        }
+        unit.fill(0.0);
+        self.runs += 1;
+    }
+
+    /// Greedy colouring of the coordinates from `pattern[row]` = the coordinates row `row`
+    /// depends on. Coordinates no row depends on are not probed at all. Reuses its buffers,
+    /// so only the first call allocates.
+    fn colour(&mut self, n: usize, pattern: &[Vec<usize>]) {
+        let rows = pattern.len();
+        self.rows_of.resize_with(n, Vec::new);
+        for r in &mut self.rows_of {
+            r.clear();
+        }
+        for (r, cols) in pattern.iter().enumerate() {
+            for &k in cols {
+                self.rows_of[k].push(r);
+            }
+        }
+        let mut n_groups = 0;
+        for k in 0..n {
+            let rs = &self.rows_of[k];
+            if rs.is_empty() {
+                continue;
+            }
+            let g = match (0..n_groups).find(|&g| rs.iter().all(|&r| !self.used[g][r])) {
+                Some(g) => g,
+                None => {
+                    if self.groups.len() == n_groups {
+                        self.groups.push(Vec::with_capacity(n));
+                        self.used.push(Vec::with_capacity(rows));
+                    }
+                    self.groups[n_groups].clear();
+                    self.used[n_groups].clear();
+                    self.used[n_groups].resize(rows, false);
+                    n_groups += 1;
+                    n_groups - 1
+                }
+            };
+            self.groups[g].push(k);
+            for &r in rs {
+                self.used[g][r] = true;
+            }
+        }
+        self.groups.truncate(n_groups);
+        self.owner.clear();
+        self.owner.resize(n_groups * rows, None);
+        for (g, group) in self.groups.iter().enumerate() {
+            for &k in group {
+                for &r in &self.rows_of[k] {
+                    self.owner[g * rows + r] = Some(k);
+                }
+            }
+        }
+        self.rows = rows;
+    }
+
+    /// Number of probes a run takes (after the first, full pass).
+    #[cfg(test)]
+    fn probes(&self) -> usize {
+        self.groups.len()
+    }
+}
+
+/// `∂F/∂v` of one contact point's ground force with respect to the point's own velocity,
+/// without the dependence of the friction limit on the vertical speed (symmetric, negative
+/// semi-definite), in ground axes `[x, y, z]`.
+pub fn contact_damping(params: &ContactParams, position: Vec3, velocity: Vec3) -> [[f64; 3]; 3] {
+    let mut d = [[0.0; 3]; 3];
+    let normal = vertical_force(params, position[1], velocity[1]);
+    if normal <= 0.0 {
+        return d;
+    }
+    d[1][1] = -damping_coefficient(params, position[1]);
+    let limit = params.friction_coefficient * normal;
+    let k = params.friction_slope;
+    let (vx, vz) = (velocity[0], velocity[2]);
+    let speed = (vx * vx + vz * vz).sqrt();
+    let s = k * speed / limit;
+    if s < 1e-6 {
+        d[0][0] = -k;
+        d[2][2] = -k;
+        return d;
+    }
+    // F = −k·g(s)·v, g = tanh(s)/s: ∂F/∂v = −k·[g·(I − v̂v̂ᵀ) + sech²(s)·v̂v̂ᵀ].
+    let th = s.tanh();
+    let g = th / s;
+    let sech2 = 1.0 - th * th;
+    let (ex, ez) = (vx / speed, vz / speed);
+    let along = sech2 - g;
+    d[0][0] = -k * (g + along * ex * ex);
+    d[2][2] = -k * (g + along * ez * ez);
+    d[0][2] = -k * along * ex * ez;
+    d[2][0] = d[0][2];
+    d
+}
+
+impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
+    fn update_jacobian(&mut self, _t: f64, x: &[f64], _fx: &[f64]) -> Result<(), OdeError> {
+        let layout = self.layout();
+        let sys = self.system();
+        let (n, n_m) = (layout.n_q, layout.n_muscle);
+        let state = layout.split(x);
+        let params: &[MuscleParams] = sys.muscle_params();
+        let contact = self.contact;
+        let (outputs, jac, support) = self.jacobian_parts();
+        let jac = &mut *jac;
+
+        // Muscle derivatives, by forward differences around the last evaluation (at x).
+        let finite = |d: f64| if d.is_finite() { d } else { 0.0 };
+        for i in 0..n_m {
+            let (a, l_ce, l_mtu) = (state.activation[i], state.l_ce[i], outputs.mtu_length[i]);
+            let base = &outputs.muscles[i];
+            let da = 1e-7 * a.abs().max(1e-3);
+            let rate = activation_rate(outputs.stim[i], a + da);
+            jac.d_activation[i] = finite((rate - base.activation_rate) / da).min(0.0);
+            let dl = 1e-7 * params[i].l_ce_opt;
+            let c = contraction(&params[i], a, l_ce + dl, l_mtu);
+            jac.d_l_ce[i] = finite((c.v_ce - base.l_ce_rate()) / dl).min(0.0);
+            jac.d_force_d_l_ce[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
+            let c = contraction(&params[i], a, l_ce, l_mtu + dl);
+            jac.d_rate_d_mtu[i] = finite((c.v_ce - base.l_ce_rate()) / dl);
+            jac.d_force_d_mtu[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
+        }
+
+        // Moment arms R = −∂L/∂q: minus the lengthening speeds at unit speeds, when stale.
+        let moved = jac
+            .arms_q
+            .iter()
+            .zip(state.q)
+            .any(|(a, b)| (a - b).abs() > ARM_REFRESH_DQ);
+        let stale = match jac.arms_age {
+            None => true,
+            Some(age) => moved || age >= ARM_REFRESH_AGE,
+        };
+        if stale && n_m > 0 {
+            let mut probes = std::mem::take(&mut jac.arm_probes);
+            let full = probes.due_for_full_pass();
+            probes.run(n, &mut jac.unit, |columns, owners, u| {
+                sys.muscle_paths(state.q, u, &mut jac.lengths, &mut jac.speeds);
+                for i in 0..n_m {
+                    let k = match owners {
+                        None => columns[0],
+                        Some(o) => match o[i] {
+                            Some(k) => k,
+                            None => continue,
+                        },
+                    };
+                    jac.arms[i * n + k] = -jac.speeds[i];
+                }
+            });
+            if full {
+                for i in 0..n_m {
+                    jac.crossed[i].clear();
+                    for k in 0..n {
+                        if jac.arms[i * n + k].abs() > ARM_NEGLIGIBLE {
+                            jac.crossed[i].push(k);
+                        } else {
+                            jac.arms[i * n + k] = 0.0;
+                        }
+                    }
+                }
+                probes.colour(n, &jac.crossed);
+            }
+            jac.arm_probes = probes;
+            jac.arms_q.copy_from_slice(state.q);
+            jac.arms_age = Some(0);
+        } else if let Some(age) = &mut jac.arms_age {
+            *age += 1;
+        }
+
+        // Contact velocity Jacobians: the velocities are linear in u, and a contact point's
+        // velocity depends only on the coordinates above its foot.
+        let n_contact = jac.positions.len();
+        let mut probes = std::mem::take(&mut jac.contact_probes);
+        let full = probes.due_for_full_pass();
+        if full {
+            jac.columns.fill([0.0; 3]);
+        }
+        probes.run(n, &mut jac.unit, |columns, owners, u| {
+            sys.contact_kinematics(state.q, u, &mut jac.positions, &mut jac.velocities);
+            for c in 0..n_contact {
+                let k = match owners {
+                    None => columns[0],
+                    Some(o) => match o[c] {
+                        Some(k) => k,
+                        None => continue,
+                    },
+                };
+                jac.columns[c * n + k] = jac.velocities[c];
+            }
+        });
+        if full {
+            for (c, s) in jac.support_of.iter_mut().enumerate() {
+                s.clear();
+                s.extend((0..n).filter(|&k| jac.columns[c * n + k] != [0.0; 3]));
+            }
+            probes.colour(n, &jac.support_of);
+        }
+        jac.contact_probes = probes;
+
+        // C = Σ_c J_cᵀ D_c J_c, then the support's damping on the diagonal.
+        jac.damping.fill(0.0);
+        jac.stiffness.fill(0.0);
+        for c in 0..n_contact {
+            let (p, v) = (outputs.contact_positions[c], outputs.contact_velocities[c]);
+            let dy = 1e-7;
+            let spring = (vertical_force(&contact, p[1] + dy, v[1])
+                - vertical_force(&contact, p[1], v[1]))
+                / dy;
+            if spring != 0.0 && spring.is_finite() {
+                let cols = &jac.columns[c * n..(c + 1) * n];
+                for &k in &jac.support_of[c] {
+                    for &l in &jac.support_of[c] {
+                        jac.stiffness[l * n + k] += spring.min(0.0) * cols[l][1] * cols[k][1];
+                    }
+                }
+            }
+            let d = contact_damping(
+                &contact,
+                outputs.contact_positions[c],
+                outputs.contact_velocities[c],
+            );
+            if d == [[0.0; 3]; 3] {
+                continue;
+            }
+            let cols = &jac.columns[c * n..(c + 1) * n];
+            for &k in &jac.support_of[c] {
+                let jk = cols[k];
+                // D_c J_c column k.
+                let djk = [0, 1, 2].map(|r| d[r][0] * jk[0] + d[r][1] * jk[1] + d[r][2] * jk[2]);
+                for &l in &jac.support_of[c] {
+                    let jl = cols[l];
+                    jac.damping[l * n + k] += jl[0] * djk[0] + jl[1] * djk[1] + jl[2] * djk[2];
+                }
+            }
+        }
+        for spring in &support.springs {
+            let k = spring.coordinate;
+            jac.damping[k * n + k] -= spring.damping.max(0.0);
+            jac.stiffness[k * n + k] -= spring.stiffness.max(0.0);
+        }
+        for (k, law) in sys.passive_moments() {
+            let kk = *k * n + *k;
+            jac.stiffness[kk] += law.stiffness(state.q[*k]).min(0.0);
+            jac.damping[kk] -= law.damping.max(0.0);
+        }
+
+        sys.mass_matrix(state.q, &mut jac.mass);
+        jac.factored_shift = None;
+        Ok(())
+    }
+
+    /// With `W`'s blocks `q' : ∂/∂u = I`; `u' : M⁻¹(K − Rᵀ diag(F'_MTU) R, C, Rᵀ diag(F'_L))`
+    /// for `(q, u, L_CE)`; `activation' : diag`; `L_CE' : (−diag(V'_MTU) R, diag)`,
+    /// eliminating `z_q` and `z_L` leaves one dense `n_q × n_q` system for the speeds:
+    ///
+    /// ```text
+    /// A = M − cC − c²K + Rᵀ diag(c²·F'_MTU + c³·F'_L·g·V'_MTU) R,   g = 1 / (1 − c·∂L_CE'/∂L_CE)
+    /// A z_u = M v_u + cK v_q − c Rᵀ(F'_MTU ∘ R v_q) + c Rᵀ(F'_L ∘ g ∘ (v_L − c V'_MTU ∘ R v_q))
+    /// z_q = v_q + c z_u,   z_L = g ∘ (v_L − c V'_MTU ∘ R z_q),   z_a = v_a / (1 − c ∂a'/∂a)
+    /// ```
+    fn solve_shifted(&mut self, c: f64, v: &mut [f64]) -> Result<(), OdeError> {
+        let layout = self.layout();
+        let sys = self.system();
+        let (n, n_m) = (layout.n_q, layout.n_muscle);
+        let (_, jac, _) = self.jacobian_parts();
+        let g = |d: f64| 1.0 / (1.0 - c * d);
+        if jac.factored_shift != Some(c) {
+            for (i, a) in jac.lu.iter_mut().enumerate() {
+                *a = jac.mass[i] - c * jac.damping[i] - c * c * jac.stiffness[i];
+            }
+            for i in 0..n_m {
+                let w = c * c * jac.d_force_d_mtu[i]
+                    + c * c * c * jac.d_force_d_l_ce[i] * g(jac.d_l_ce[i]) * jac.d_rate_d_mtu[i];
+                let row = &jac.arms[i * n..(i + 1) * n];
+                for &k in &jac.crossed[i] {
+                    for &l in &jac.crossed[i] {
+                        jac.lu[k * n + l] += w * row[k] * row[l];
+                    }
+                }
+            }
+            crate::solve::lu_factor(&mut jac.lu, n, &mut jac.pivots).map_err(|k| {
+                OdeError::new(format!(
+                    "model `{}`: the implicit step's matrix is singular at coordinate {k}",
+                    sys.name()
+                ))
+            })?;
+            jac.factored_shift = Some(c);
+        }
+        let (vq, rest) = v.split_at_mut(n);
+        let (vu, rest) = rest.split_at_mut(n);
+        let (va, vl) = rest.split_at_mut(n_m);
+        // R v_q per muscle.
+        for i in 0..n_m {
+            let row = &jac.arms[i * n..(i + 1) * n];
+            jac.arm_v[i] = jac.crossed[i].iter().map(|&k| row[k] * vq[k]).sum();
+        }
+        for i in 0..n {
+            jac.rhs[i] = (0..n)
+                .map(|j| jac.mass[i * n + j] * vu[j] + c * jac.stiffness[i * n + j] * vq[j])
+                .sum();
+        }
+        for i in 0..n_m {
+            let coefficient = -c * jac.d_force_d_mtu[i] * jac.arm_v[i]
+                + c * jac.d_force_d_l_ce[i]
+                    * g(jac.d_l_ce[i])
+                    * (vl[i] - c * jac.d_rate_d_mtu[i] * jac.arm_v[i]);
+            let row = &jac.arms[i * n..(i + 1) * n];
+            for &k in &jac.crossed[i] {
+                jac.rhs[k] += row[k] * coefficient;
+            }
+        }
+        crate::solve::lu_solve(&jac.lu, n, &jac.pivots, &mut jac.rhs);
+        vu.copy_from_slice(&jac.rhs);
+        for (q, u) in vq.iter_mut().zip(vu.iter()) {
+            *q += c * u;
+        }
+        for i in 0..n_m {
+            let row = &jac.arms[i * n..(i + 1) * n];
+            let arm_zq: f64 = jac.crossed[i].iter().map(|&k| row[k] * vq[k]).sum();
+            vl[i] = g(jac.d_l_ce[i]) * (vl[i] - c * jac.d_rate_d_mtu[i] * arm_zq);
+        }
+        for (z, d) in va.iter_mut().zip(&jac.d_activation) {
+            *z *= g(*d);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{contact_force, THESIS};
+
+    #[test]
+    fn coloured_probes_recover_a_sparse_linear_map() {
+        // y = A u with rows depending on {0, 1}, {1, 2}, {3}, {0, 4}; coordinate 5 unused.
+        let a = [
+            [1.0, 2.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 3.0, 4.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 5.0, 0.0, 0.0],
+            [6.0, 0.0, 0.0, 0.0, 7.0, 0.0],
+        ];
+        let (n, rows) = (6, 4);
+        let mut probes = ColumnProbes::default();
+        let mut unit = vec![0.0; n];
+        let mut recovered = vec![[0.0; 6]; rows];
+        let mut evaluations = 0;
+        for pass in 0..2 {
+            for r in &mut recovered {
+                r.fill(0.0);
+            }
+            let full = probes.due_for_full_pass();
+            assert_eq!(full, pass == 0);
+            probes.run(n, &mut unit, |columns, owners, u| {
+                evaluations += 1;
+                for (r, row) in a.iter().enumerate() {
+                    let y: f64 = row.iter().zip(u).map(|(a, u)| a * u).sum();
+                    let k = match owners {
+                        None => columns[0],
+                        Some(o) => match o[r] {
+                            Some(k) => k,
+                            None => continue,
+                        },
+                    };
+                    recovered[r][k] = y;
+                }
+            });
+            if full {
+                let pattern: Vec<Vec<usize>> = a
+                    .iter()
+                    .map(|row| (0..n).filter(|&k| row[k] != 0.0).collect())
+                    .collect();
+                probes.colour(n, &pattern);
+            }
+            assert_eq!(recovered, a.to_vec(), "pass {pass}");
+        }
+        assert_eq!(probes.probes(), 2);
+        assert_eq!(evaluations, n + 2);
+    }
+
+    #[test]
+    fn contact_damping_matches_finite_differences() {
+        let p = [0.1, -0.004, 0.2];
+        for v in [
+            [0.0, -0.1, 0.0],
+            [0.01, 0.05, -0.02],
+            [0.3, -0.2, 0.1],
+            [1e-6, 0.0, 0.0],
+        ] {
+            let d = contact_damping(&THESIS, p, v);
+            for col in [0usize, 2] {
+                let h = 1e-7;
+                let (mut vp, mut vm) = (v, v);
+                vp[col] += h;
+                vm[col] -= h;
+                let (fp, fm) = (contact_force(p, vp, &THESIS), contact_force(p, vm, &THESIS));
+                for row in [0usize, 2] {
+                    let fd = (fp[row] - fm[row]) / (2.0 * h);
+                    assert!(
+                        (fd - d[row][col]).abs() <= 1e-5 * fd.abs().max(1.0),
+                        "v {v:?}: d[{row}][{col}] = {} vs {fd}",
+                        d[row][col]
+                    );
+                }
+            }
+            // The vertical entry is the damping term's slope (the friction limit's dependence
+            // on the vertical speed is left out on purpose).
+            let h = 1e-7;
+            let (mut vp, mut vm) = (v, v);
+            vp[1] += h;
+            vm[1] -= h;
+            let fd =
+                (contact_force(p, vp, &THESIS)[1] - contact_force(p, vm, &THESIS)[1]) / (2.0 * h);
+            assert!((fd - d[1][1]).abs() <= 1e-6 * fd.abs().max(1.0));
+        }
+        // Swinging 5 cm above the floor: the force is ~1e-10 N, and so is its slope.
+        let d = contact_damping(&THESIS, [0.0, 0.05, 0.0], [0.5, 0.1, 0.0]);
+        assert!(d.iter().flatten().all(|x| x.abs() < 1e-6), "{d:?}");
+    }
+}
