@@ -118,26 +118,39 @@ pub fn ltdl_solve(m: &[f64], n: usize, parents: &[Option<usize>], x: &mut [f64])
 /// Dense in-place LU factorisation of the row-major `n × n` matrix `a` with partial pivoting
 /// (row `k` swapped with row `pivots[k]`), for matrices without the tree pattern (the
 /// implicit integrators' iteration matrices). `Err(column)` when a pivot is exactly zero.
-#[allow(clippy::needless_range_loop)]
+///
+/// # Panics
+/// If `a.len() != n * n` or `pivots.len() != n` (a caller contract).
 pub fn lu_factor(a: &mut [f64], n: usize, pivots: &mut [usize]) -> Result<(), usize> {
+    assert!(a.len() == n * n && pivots.len() == n, "lu_factor: sizes");
     for k in 0..n {
-        let p = (k..n)
-            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
-            .unwrap_or(k);
+        let mut p = k;
+        let mut best = a[k * n + k].abs();
+        for i in k + 1..n {
+            let v = a[i * n + k].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
         pivots[k] = p;
-        if a[p * n + k] == 0.0 {
+        if best == 0.0 || best.is_nan() {
             return Err(k);
         }
         if p != k {
-            for j in 0..n {
-                a.swap(k * n + j, p * n + j);
-            }
+            let (upper, lower) = a.split_at_mut(p * n);
+            upper[k * n..(k + 1) * n].swap_with_slice(&mut lower[..n]);
         }
-        for i in k + 1..n {
-            let l = a[i * n + k] / a[k * n + k];
-            a[i * n + k] = l;
-            for j in k + 1..n {
-                a[i * n + j] -= l * a[k * n + j];
+        let (top, bottom) = a.split_at_mut((k + 1) * n);
+        let pivot_row = &top[k * n..];
+        let inv = 1.0 / pivot_row[k];
+        for row in bottom.chunks_exact_mut(n) {
+            let l = row[k] * inv;
+            row[k] = l;
+            if l != 0.0 {
+                for (x, &u) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                    *x -= l * u;
+                }
             }
         }
     }
@@ -145,18 +158,23 @@ pub fn lu_factor(a: &mut [f64], n: usize, pivots: &mut [usize]) -> Result<(), us
 }
 
 /// Solve `A x = b` in place with the factors of [`lu_factor`].
-#[allow(clippy::needless_range_loop)]
 pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
-    for k in 0..n {
-        b.swap(k, pivots[k]);
+    for (k, &p) in pivots.iter().enumerate() {
+        b.swap(k, p);
     }
-    for i in 0..n {
-        let s: f64 = (0..i).map(|j| lu[i * n + j] * b[j]).sum();
+    for i in 1..n {
+        let row = &lu[i * n..i * n + i];
+        let s: f64 = row.iter().zip(&b[..i]).map(|(l, x)| l * x).sum();
         b[i] -= s;
     }
     for i in (0..n).rev() {
-        let s: f64 = (i + 1..n).map(|j| lu[i * n + j] * b[j]).sum();
-        b[i] = (b[i] - s) / lu[i * n + i];
+        let row = &lu[i * n..(i + 1) * n];
+        let s: f64 = row[i + 1..]
+            .iter()
+            .zip(&b[i + 1..])
+            .map(|(u, x)| u * x)
+            .sum();
+        b[i] = (b[i] - s) / row[i];
     }
 }
 

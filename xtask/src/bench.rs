@@ -33,6 +33,8 @@ pub struct Options {
     pub build_time: bool,
     /// Write the report into `BENCHMARKS.md` (otherwise print it).
     pub write: bool,
+    /// Run only the musculoskeletal comparison and rewrite only its section.
+    pub only_msk: bool,
 }
 
 /// The model the issue's targets are about, and the stand-in when it is not generated yet.
@@ -51,6 +53,9 @@ const STAGES: [&str; 6] = [
 
 const BEGIN: &str = "<!-- bench:begin (written by `cargo xtask bench`; edits inside are lost) -->";
 const END: &str = "<!-- bench:end -->";
+const MSK_BEGIN: &str =
+    "<!-- bench-msk:begin (written by `cargo xtask bench [--only-msk]`; edits inside are lost) -->";
+const MSK_END: &str = "<!-- bench-msk:end -->";
 
 /// modelc's timing of one model file.
 struct ModelcTiming {
@@ -141,7 +146,7 @@ struct Report {
     /// Trunk linked-rigid-body fitting: (model, frames fitted per second).
     trunk_fit: Vec<(String, f64)>,
     /// kudo2seg for 1.68 s: our wall time (s) and OpenSim's run of the exported `.osim`.
-    msk: Option<Result<(f64, crate::crosscheck_osim::ForwardTiming), String>>,
+    msk: Option<Result<MskTiming, String>>,
     load_after: String,
 }
 
@@ -150,28 +155,81 @@ const MSK_MODEL: &str = "kudo2seg";
 const MSK_DURATION: f64 = 1.68;
 const MSK_STIM: f64 = 0.05;
 
-/// Our 1.68 s simulation of kudo2seg (release `nmsim simulate`, default tolerance, constant
-/// stimulation 0.05) and OpenSim's forward simulation of the exported `.osim` (same
-/// excitation, accuracy 1e-3), in the same run.
+/// The musculoskeletal rows: criterion medians of `benches/benches/musculoskeletal.rs`, the
+/// CLI run with its files, and OpenSim's forward simulation of the exported `.osim`.
+#[derive(Clone, Debug)]
+pub struct MskTiming {
+    /// One full state derivative (ns).
+    derivative_ns: f64,
+    /// In-memory 1.68 s simulations (s): Rosenbrock-W at the default tolerance, at rtol 1e-3,
+    /// and Dormand-Prince at the default tolerance.
+    simulation_default_s: f64,
+    simulation_1e3_s: f64,
+    simulation_dopri5_s: f64,
+    /// `nmsim simulate` wall time with its .sto, CSV and PNG output (s), and its summary line.
+    cli_s: f64,
+    cli_summary: String,
+    opensim: crate::crosscheck_osim::ForwardTiming,
+}
+
+/// Our kudo2seg benchmarks (criterion, then the CLI at the default tolerance) and OpenSim's
+/// forward simulation of the exported `.osim` (same excitation, accuracy 1e-3), in one run.
 fn msk_comparison(
+    root: &Path,
     nmsim: &Path,
     python: &Path,
     bench_dir: &Path,
-) -> Result<(f64, crate::crosscheck_osim::ForwardTiming), String> {
+) -> Result<MskTiming, String> {
+    let home = bench_dir.join("criterion-msk");
+    if home.exists() {
+        std::fs::remove_dir_all(&home)
+            .map_err(|e| format!("cannot remove {}: {e}", home.display()))?;
+    }
+    cargo(root)
+        .args(["bench", "-p", "nmsim-benches", "--bench", "musculoskeletal"])
+        .env("CRITERION_HOME", &home)
+        .status_ok("cargo bench -p nmsim-benches --bench musculoskeletal")?;
+    let group = home.join(format!("musculoskeletal_{MSK_MODEL}"));
+    let estimate = |name: &str| median_ns(&group.join(name).join("new/estimates.json"));
+    let derivative_ns = estimate("state_derivative")?;
+    let simulation_default_s = estimate("simulation_default")? * 1e-9;
+    let simulation_1e3_s = estimate("simulation_rtol_1e-3")? * 1e-9;
+    let simulation_dopri5_s = estimate("simulation_dopri5_default")? * 1e-9;
+
     let out_dir = bench_dir.join(format!("sim-{MSK_MODEL}"));
     let start = std::time::Instant::now();
-    Command::new(nmsim)
+    let output = Command::new(nmsim)
         .args(["simulate", "--model", MSK_MODEL, "--no-progress"])
         .args(["--constant-stim", &MSK_STIM.to_string()])
         .args(["--duration", &MSK_DURATION.to_string()])
         .arg("--out-dir")
         .arg(&out_dir)
-        .status_ok("nmsim simulate")?;
-    let ours = start.elapsed().as_secs_f64();
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", nmsim.display()))?;
+    let cli_s = start.elapsed().as_secs_f64();
+    if !output.status.success() {
+        return Err(format!(
+            "nmsim simulate failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+        ));
+    }
+    let cli_summary = String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .find(|l| l.contains("steps"))
+        .unwrap_or("")
+        .to_string();
     let osim = bench_dir.join(format!("{MSK_MODEL}.osim"));
     crate::crosscheck_osim::export_osim(nmsim, MSK_MODEL, &osim)?;
     let opensim = crate::crosscheck_osim::opensim_forward(python, &osim, MSK_DURATION, 1e-3, 1)?;
-    Ok((ours, opensim))
+    Ok(MskTiming {
+        derivative_ns,
+        simulation_default_s,
+        simulation_1e3_s,
+        simulation_dopri5_s,
+        cli_s,
+        cli_summary,
+        opensim,
+    })
 }
 
 /// Frames in one iteration of `trunk/benches/fit.rs` (its `n_frame`).
@@ -205,6 +263,29 @@ pub fn run(options: &Options) -> Result<(), String> {
     std::fs::create_dir_all(&bench_dir)
         .map_err(|e| format!("cannot create {}: {e}", bench_dir.display()))?;
 
+    if options.only_msk {
+        eprintln!("== building nmsim");
+        cargo(&root)
+            .args(["build", "--release", "-p", "nmsim"])
+            .status_ok("cargo build --release -p nmsim")?;
+        let venv = target.join("bench-venv");
+        let python = venv.join("bin").join("python");
+        if !python.exists() {
+            Command::new("python3")
+                .args(["-m", "venv"])
+                .arg(&venv)
+                .status_ok("python3 -m venv")?;
+        }
+        let machine = machine_info();
+        let msk = msk_comparison(
+            &root,
+            &target.join("release").join("nmsim"),
+            &python,
+            &bench_dir,
+        );
+        let section = render_msk(&machine, Some(&msk), &load_average());
+        return write_section(&root, options.write, MSK_BEGIN, MSK_END, &section);
+    }
     let machine = machine_info();
     let stale = crate::codegen::run(true).err();
     if let Some(s) = &stale {
@@ -284,7 +365,12 @@ pub fn run(options: &Options) -> Result<(), String> {
     let msk = (options.peers && generated_models.iter().any(|m| m == MSK_MODEL)).then(|| {
         eprintln!("== {MSK_MODEL} simulation: ours and OpenSim");
         let python = target.join("bench-venv").join("bin").join("python");
-        msk_comparison(&target.join("release").join("nmsim"), &python, &bench_dir)
+        msk_comparison(
+            &root,
+            &target.join("release").join("nmsim"),
+            &python,
+            &bench_dir,
+        )
     });
 
     eprintln!("== trunk fitting (criterion)");
@@ -312,15 +398,28 @@ pub fn run(options: &Options) -> Result<(), String> {
         load_after: load_average(),
     };
     let section = render(&report);
-    if options.write {
-        let path = root.join("BENCHMARKS.md");
-        let old = std::fs::read_to_string(&path).ok();
-        let text = splice(old.as_deref(), &section);
-        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        eprintln!("wrote {}", path.display());
-    } else {
+    write_section(&root, options.write, BEGIN, END, &section)?;
+    let msk_section = render_msk(&report.machine, report.msk.as_ref(), &report.load_after);
+    write_section(&root, options.write, MSK_BEGIN, MSK_END, &msk_section)
+}
+
+/// Replace the block `begin ... end` of `BENCHMARKS.md` by `section` (or print it).
+fn write_section(
+    root: &Path,
+    write: bool,
+    begin: &str,
+    end: &str,
+    section: &str,
+) -> Result<(), String> {
+    if !write {
         println!("{section}");
+        return Ok(());
     }
+    let path = root.join("BENCHMARKS.md");
+    let old = std::fs::read_to_string(&path).ok();
+    let text = splice_block(old.as_deref(), begin, end, section);
+    std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    eprintln!("wrote {}", path.display());
     Ok(())
 }
 
@@ -1024,36 +1123,6 @@ fn render(r: &Report) -> String {
     }
     s.push('\n');
 
-    let _ = writeln!(
-        s,
-        "## Musculoskeletal simulation: {MSK_MODEL}, {MSK_DURATION} s\n\n\
-         Ours: release `nmsim simulate --model {MSK_MODEL} --constant-stim {MSK_STIM}` \
-         (Dormand–Prince, default tolerance, with ground contact and passive moments), wall \
-         time including output. OpenSim 4.6: the exported `.osim` (Millard muscles, no contact, \
-         excitation {MSK_STIM}, accuracy 1e-3), integration wall time.\n"
-    );
-    match &r.msk {
-        Some(Ok((ours, opensim))) => {
-            let _ = writeln!(
-                s,
-                "| | wall time (s) | steps |\n|---|---:|---:|\n| ours | {ours:.2} | |\n\
-                 | OpenSim 4.6 | {:.2} | {} |\n\nOpenSim / ours = {:.1} (target: at least 100).\n",
-                opensim.seconds,
-                opensim.steps,
-                opensim.seconds / ours
-            );
-        }
-        Some(Err(e)) => {
-            let _ = writeln!(s, "Failed: `{}`\n", first_line(e));
-        }
-        None => {
-            let _ = writeln!(
-                s,
-                "Not measured in this run (no peers or no `{MSK_MODEL}`).\n"
-            );
-        }
-    }
-
     let _ = writeln!(s, "## Build time of `generated/`\n");
     match &r.build {
         Some(Ok(b)) => {
@@ -1156,20 +1225,92 @@ fn first_line(e: &str) -> String {
 }
 
 /// `old` with its generated section replaced by `section` (appended when it has none).
-fn splice(old: Option<&str>, section: &str) -> String {
+/// The musculoskeletal section, with its own markers (so `--only-msk` can rewrite it alone).
+fn render_msk(
+    machine: &[(String, String)],
+    msk: Option<&Result<MskTiming, String>>,
+    load_after: &str,
+) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(s, "{MSK_BEGIN}");
+    let load = machine
+        .iter()
+        .find(|(k, _)| k.starts_with("load"))
+        .map(|(_, v)| v.as_str())
+        .unwrap_or("?");
+    let _ = writeln!(s, "Load average at start {load}, after {load_after}.\n");
+    let _ = writeln!(
+        s,
+        "## Musculoskeletal model: {MSK_MODEL}, {MSK_DURATION} s simulation\n\n\
+         Ours (criterion, `benches/benches/musculoskeletal.rs`): the full state derivative \
+         `[q, u, activation, L_CE]` (24 + 24 + 90 + 90) at a state 0.1 s into the simulation, \
+         and the 1.68 s simulation of `nmsim simulate --model {MSK_MODEL} --constant-stim \
+         {MSK_STIM}` from standing (ground contact, passive moments), outputs every 2 ms kept \
+         in memory. OpenSim 4.6: the exported `.osim` (Millard muscles, no contact, excitation \
+         {MSK_STIM}, Runge-Kutta-Merson at accuracy 1e-3), integration wall time, recording \
+         every step.\n"
+    );
+    match msk {
+        Some(Ok(m)) => {
+            let o = &m.opensim;
+            let ratio = |ours: f64| o.seconds / ours;
+            let _ = writeln!(
+                s,
+                "Full state derivative: {:.2} µs (target: under 10 µs).\n\n\
+                 | 1.68 s simulation | wall time (s) | OpenSim / ours |\n|---|---:|---:|\n\
+                 | ours, Rosenbrock-W, default tolerance (rtol 1e-6, atol 1e-8) | {:.3} | {:.0} |\n\
+                 | ours, Rosenbrock-W, rtol 1e-3 (OpenSim's accuracy) | {:.3} | {:.0} |\n\
+                 | ours, Dormand-Prince, default tolerance | {:.3} | {:.1} |\n\
+                 | ours, `nmsim simulate` with its .sto/CSV/PNG output | {:.3} | {:.0} |\n\
+                 | OpenSim 4.6, accuracy 1e-3 ({} steps) | {:.2} | 1 |\n\n\
+                 CLI run: `{}`. Target: at least 100 times faster than OpenSim.\n",
+                m.derivative_ns * 1e-3,
+                m.simulation_default_s,
+                ratio(m.simulation_default_s),
+                m.simulation_1e3_s,
+                ratio(m.simulation_1e3_s),
+                m.simulation_dopri5_s,
+                ratio(m.simulation_dopri5_s),
+                m.cli_s,
+                ratio(m.cli_s),
+                o.steps,
+                o.seconds,
+                m.cli_summary.trim()
+            );
+        }
+        Some(Err(e)) => {
+            let _ = writeln!(s, "Failed: `{}`\n", first_line(e));
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "Not measured in this run (no peers or no `{MSK_MODEL}`).\n"
+            );
+        }
+    }
+
+    let _ = writeln!(s, "{MSK_END}");
+    s
+}
+
+/// `old` with the block from the marker starting like `begin` (up to its first space) to
+/// `end` replaced by `section`, or `section` appended.
+fn splice_block(old: Option<&str>, begin: &str, end: &str, section: &str) -> String {
     let old = old.unwrap_or(
         "# Benchmarks\n\nWritten by `cargo xtask bench` (see `xtask/src/bench.rs`).\n\n",
     );
-    match (old.find("<!-- bench:begin"), old.find(END)) {
+    let begin_prefix = begin.split(' ').take(2).collect::<Vec<_>>().join(" ");
+    match (old.find(&begin_prefix), old.find(end)) {
         (Some(b), Some(e)) if e > b => {
             format!(
                 "{}{}{}",
                 &old[..b],
                 section,
-                &old[e + END.len()..].trim_start_matches('\n')
+                &old[e + end.len()..].trim_start_matches('\n')
             )
         }
-        _ => format!("{}\n{}", old.trim_end(), section),
+        _ => format!("{}\n\n{}", old.trim_end(), section),
     }
 }
 
@@ -1180,11 +1321,18 @@ mod tests {
     #[test]
     fn splice_replaces_only_the_generated_section() {
         let old = format!("# B\n\nprose\n\n{BEGIN}\nold table\n{END}\n\nafter\n");
-        let new = splice(Some(&old), &format!("{BEGIN}\nnew\n{END}\n"));
+        let new = splice_block(Some(&old), BEGIN, END, &format!("{BEGIN}\nnew\n{END}\n"));
         assert_eq!(new, format!("# B\n\nprose\n\n{BEGIN}\nnew\n{END}\nafter\n"));
-        let fresh = splice(None, &format!("{BEGIN}\nx\n{END}\n"));
+        let fresh = splice_block(None, BEGIN, END, &format!("{BEGIN}\nx\n{END}\n"));
         assert!(fresh.starts_with("# Benchmarks"));
         assert!(fresh.contains("\nx\n"));
+        // The musculoskeletal block is appended once, then replaced in place, and leaves the
+        // main block alone.
+        let msk = |body: &str| format!("{MSK_BEGIN}\n{body}\n{MSK_END}\n");
+        let with_msk = splice_block(Some(&new), MSK_BEGIN, MSK_END, &msk("m1"));
+        let again = splice_block(Some(&with_msk), MSK_BEGIN, MSK_END, &msk("m2"));
+        assert!(again.contains("\nnew\n") && again.contains("\nm2\n") && !again.contains("m1"));
+        assert_eq!(again.matches("bench-msk:begin").count(), 1);
     }
 
     #[test]

@@ -39,6 +39,9 @@ enum Cmd {
         /// Print the report instead of writing BENCHMARKS.md.
         #[arg(long)]
         dry_run: bool,
+        /// Only the musculoskeletal section (kudo2seg derivative and simulation, and OpenSim).
+        #[arg(long)]
+        only_msk: bool,
     },
 }
 
@@ -59,10 +62,12 @@ fn main() -> ExitCode {
             no_peers,
             no_build_time,
             dry_run,
+            only_msk,
         } => bench::run(&bench::Options {
             peers: !no_peers,
             build_time: !no_build_time,
             write: !dry_run,
+            only_msk,
         }),
     };
     match result {

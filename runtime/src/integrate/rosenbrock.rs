@@ -170,6 +170,10 @@ pub struct RosenbrockW {
     pub max_steps: usize,
     dim: usize,
     tableau: Tableau,
+    /// `f0` holds `f(t, x)` at the current step's start and `W` is prepared there.
+    start_ready: bool,
+    /// `f0` was given by the caller ([`RosenbrockW::set_initial_rate`]).
+    start_rate_given: bool,
     f0: Vec<f64>,
     stages: [Vec<f64>; 4],
     stage_x: Vec<f64>,
@@ -201,6 +205,8 @@ impl RosenbrockW {
             max_steps: 1_000_000,
             dim,
             tableau: Tableau::ros34pw2(),
+            start_ready: false,
+            start_rate_given: false,
             f0: v(),
             stages: [v(), v(), v(), v()],
             stage_x: v(),
@@ -215,6 +221,15 @@ impl RosenbrockW {
         self.dim
     }
 
+    /// Use `rate` as `f(t0, x0)` in the next [`integrate`](RosenbrockW::integrate) call
+    /// instead of evaluating it, when the caller has just evaluated the model at the start
+    /// (for outputs, say). The model's last evaluation must then be that one, at `(t0, x0)`,
+    /// as [`LinearlyImplicitOde::update_jacobian`] expects.
+    pub fn set_initial_rate(&mut self, rate: &[f64]) {
+        self.f0.copy_from_slice(rate);
+        self.start_rate_given = true;
+    }
+
     /// Integrate `x` from `t0` to `t1 ≥ t0`. The observer sees `(t0, x0)` and then every
     /// accepted step `(t, x)`; `ControlFlow::Break(())` stops the integration there with
     /// `stopped_early` set. On error `x` holds the last accepted state.
@@ -227,6 +242,8 @@ impl RosenbrockW {
         observer: &mut dyn FnMut(f64, &[f64]) -> ControlFlow<()>,
     ) -> Result<IntegrationStats, IntegrateError> {
         self.check(ode, t0, t1, x)?;
+        self.start_ready = false;
+        let rate_given = std::mem::replace(&mut self.start_rate_given, false);
         let mut stats = IntegrationStats {
             t_end: t0,
             ..Default::default()
@@ -247,6 +264,7 @@ impl RosenbrockW {
         }
         let h_max = self.h_max.unwrap_or(t1 - t0);
         let mut t = t0;
+        self.start_rate_given = rate_given;
         let mut h = match self.h_init {
             Some(h) => h,
             None => self.initial_step(ode, t, x, &mut stats)?,
@@ -297,6 +315,7 @@ impl RosenbrockW {
             let fac = (SAFETY * err.max(1e-10).powf(-1.0 / 3.0)).clamp(FAC_MIN, FAC_MAX);
             if err <= 1.0 {
                 x.copy_from_slice(&self.x_new);
+                self.start_ready = false;
                 t = if last { t1 } else { t + h };
                 stats.accepted += 1;
                 stats.t_end = t;
@@ -382,9 +401,13 @@ impl RosenbrockW {
         x: &[f64],
         stats: &mut IntegrationStats,
     ) -> Result<f64, IntegrateError> {
-        ode.derivative(t, x, &mut self.f0)
-            .map_err(|source| IntegrateError::Ode { t, source })?;
-        stats.evaluations += 1;
+        if !self.start_rate_given {
+            ode.derivative(t, x, &mut self.f0)
+                .map_err(|source| IntegrateError::Ode { t, source })?;
+            stats.evaluations += 1;
+            // The first step starts from this evaluation.
+            self.start_rate_given = true;
+        }
         let (mut d0, mut d1) = (0.0, 0.0);
         for (xi, fi) in x.iter().zip(&self.f0) {
             let w = self.atol + self.rtol * xi.abs();
@@ -413,14 +436,21 @@ impl RosenbrockW {
         let n = self.dim;
         let tab = self.tableau;
         let shift = h * GAMMA;
-        ode.derivative(t, x, &mut self.f0).map_err(StepError::Ode)?;
-        stats.evaluations += 1;
-        let bad = non_finite_indices(&self.f0);
-        if !bad.is_empty() {
-            return Err(StepError::NonFiniteStart(bad));
+        // A retry after a rejection starts from the same (t, x): f(t, x) and W are reused.
+        if !self.start_ready {
+            if !self.start_rate_given {
+                ode.derivative(t, x, &mut self.f0).map_err(StepError::Ode)?;
+                stats.evaluations += 1;
+            }
+            self.start_rate_given = false;
+            let bad = non_finite_indices(&self.f0);
+            if !bad.is_empty() {
+                return Err(StepError::NonFiniteStart(bad));
+            }
+            ode.update_jacobian(t, x, &self.f0)
+                .map_err(StepError::Ode)?;
+            self.start_ready = true;
         }
-        ode.update_jacobian(t, x, &self.f0)
-            .map_err(StepError::Ode)?;
         for i in 0..4 {
             let (done, rest) = self.stages.split_at_mut(i);
             let stage = &mut rest[0];

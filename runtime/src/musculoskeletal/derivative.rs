@@ -162,6 +162,11 @@ impl<'a> MusculoskeletalOde<'a> {
         &self.outputs
     }
 
+    /// The rate `x'` computed by the last [`MusculoskeletalOde::evaluate`].
+    pub fn last_rate(&self) -> &[f64] {
+        &self.scratch
+    }
+
     /// For the Jacobian approximation ([`super::jacobian`]): the last evaluation's outputs,
     /// the Jacobian storage and the support.
     pub(super) fn jacobian_parts(&mut self) -> (&Outputs, &mut StiffJacobian, &Support) {

@@ -67,6 +67,13 @@ pub(super) struct StiffJacobian {
     /// coordinates with a non-negligible arm.
     arms: Vec<f64>,
     crossed: Vec<Vec<usize>>,
+    /// The same arms as `(coordinate, arm)` lists, muscle `i`'s at
+    /// `arm_entries[arm_offsets[i]..arm_offsets[i + 1]]`.
+    arm_entries: Vec<(usize, f64)>,
+    arm_offsets: Vec<usize>,
+    /// `1 / (1 − c·∂x'/∂x)` of the muscle states at the factored shift.
+    g_l_ce: Vec<f64>,
+    g_activation: Vec<f64>,
     /// Where and how many updates ago the moment arms were computed.
     arms_q: Vec<f64>,
     arms_age: Option<usize>,
@@ -83,7 +90,6 @@ pub(super) struct StiffJacobian {
     lengths: Vec<f64>,
     speeds: Vec<f64>,
     rhs: Vec<f64>,
-    arm_v: Vec<f64>,
 }
 
 impl StiffJacobian {
@@ -102,6 +108,10 @@ impl StiffJacobian {
             d_force_d_mtu: vec![0.0; n_muscle],
             arms: vec![0.0; n_muscle * n],
             crossed: vec![Vec::with_capacity(n); n_muscle],
+            arm_entries: Vec::with_capacity(n_muscle * n),
+            arm_offsets: vec![0; n_muscle + 1],
+            g_l_ce: vec![0.0; n_muscle],
+            g_activation: vec![0.0; n_muscle],
             arms_q: vec![0.0; n],
             arms_age: None,
             arm_probes: ColumnProbes::default(),
@@ -114,7 +124,6 @@ impl StiffJacobian {
             lengths: vec![0.0; n_muscle],
             speeds: vec![0.0; n_muscle],
             rhs: vec![0.0; n],
-            arm_v: vec![0.0; n_muscle],
         }
     }
 }
@@ -296,7 +305,8 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             jac.d_force_d_mtu[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
         }
 
-        // Moment arms R = −∂L/∂q: minus the lengthening speeds at unit speeds, when stale.
+        // Geometry, when stale: moment arms R = −∂L/∂q (minus the lengthening speeds at unit
+        // speeds) and the contact points' velocity Jacobians.
         let moved = jac
             .arms_q
             .iter()
@@ -306,9 +316,10 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             None => true,
             Some(age) => moved || age >= ARM_REFRESH_AGE,
         };
-        if stale && n_m > 0 {
+        let n_contact = jac.positions.len();
+        if stale {
             let mut probes = std::mem::take(&mut jac.arm_probes);
-            let full = probes.due_for_full_pass();
+            let full = probes.due_for_full_pass() && n_m > 0;
             probes.run(n, &mut jac.unit, |columns, owners, u| {
                 sys.muscle_paths(state.q, u, &mut jac.lengths, &mut jac.speeds);
                 for i in 0..n_m {
@@ -336,43 +347,51 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                 probes.colour(n, &jac.crossed);
             }
             jac.arm_probes = probes;
+            jac.arm_entries.clear();
+            for i in 0..n_m {
+                jac.arm_offsets[i] = jac.arm_entries.len();
+                let row = &jac.arms[i * n..(i + 1) * n];
+                jac.arm_entries
+                    .extend(jac.crossed[i].iter().map(|&k| (k, row[k])));
+            }
+            jac.arm_offsets[n_m] = jac.arm_entries.len();
+
+            // Contact velocity Jacobians: the velocities are linear in u, and a contact point's
+            // velocity depends only on the coordinates above its foot.
+            let mut probes = std::mem::take(&mut jac.contact_probes);
+            let full = probes.due_for_full_pass();
+            if full {
+                jac.columns.fill([0.0; 3]);
+            }
+            probes.run(n, &mut jac.unit, |columns, owners, u| {
+                sys.contact_kinematics(state.q, u, &mut jac.positions, &mut jac.velocities);
+                for c in 0..n_contact {
+                    let k = match owners {
+                        None => columns[0],
+                        Some(o) => match o[c] {
+                            Some(k) => k,
+                            None => continue,
+                        },
+                    };
+                    jac.columns[c * n + k] = jac.velocities[c];
+                }
+            });
+            if full {
+                for (c, s) in jac.support_of.iter_mut().enumerate() {
+                    s.clear();
+                    s.extend((0..n).filter(|&k| jac.columns[c * n + k] != [0.0; 3]));
+                }
+                probes.colour(n, &jac.support_of);
+            }
+            jac.contact_probes = probes;
             jac.arms_q.copy_from_slice(state.q);
             jac.arms_age = Some(0);
         } else if let Some(age) = &mut jac.arms_age {
             *age += 1;
         }
 
-        // Contact velocity Jacobians: the velocities are linear in u, and a contact point's
-        // velocity depends only on the coordinates above its foot.
-        let n_contact = jac.positions.len();
-        let mut probes = std::mem::take(&mut jac.contact_probes);
-        let full = probes.due_for_full_pass();
-        if full {
-            jac.columns.fill([0.0; 3]);
-        }
-        probes.run(n, &mut jac.unit, |columns, owners, u| {
-            sys.contact_kinematics(state.q, u, &mut jac.positions, &mut jac.velocities);
-            for c in 0..n_contact {
-                let k = match owners {
-                    None => columns[0],
-                    Some(o) => match o[c] {
-                        Some(k) => k,
-                        None => continue,
-                    },
-                };
-                jac.columns[c * n + k] = jac.velocities[c];
-            }
-        });
-        if full {
-            for (c, s) in jac.support_of.iter_mut().enumerate() {
-                s.clear();
-                s.extend((0..n).filter(|&k| jac.columns[c * n + k] != [0.0; 3]));
-            }
-            probes.colour(n, &jac.support_of);
-        }
-        jac.contact_probes = probes;
-
-        // C = Σ_c J_cᵀ D_c J_c, then the support's damping on the diagonal.
+        // C = Σ_c J_cᵀ D_c J_c and K = Σ_c J_cᵀ (∂F/∂y) J_c on the lower triangle (the
+        // supports are ascending), then mirrored; points off the floor have D ≈ 0.
         jac.damping.fill(0.0);
         jac.stiffness.fill(0.0);
         for c in 0..n_contact {
@@ -381,31 +400,33 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             let spring = (vertical_force(&contact, p[1] + dy, v[1])
                 - vertical_force(&contact, p[1], v[1]))
                 / dy;
-            if spring != 0.0 && spring.is_finite() {
-                let cols = &jac.columns[c * n..(c + 1) * n];
-                for &k in &jac.support_of[c] {
-                    for &l in &jac.support_of[c] {
-                        jac.stiffness[l * n + k] += spring.min(0.0) * cols[l][1] * cols[k][1];
-                    }
-                }
-            }
-            let d = contact_damping(
-                &contact,
-                outputs.contact_positions[c],
-                outputs.contact_velocities[c],
-            );
-            if d == [[0.0; 3]; 3] {
+            let spring = if spring.is_finite() {
+                spring.min(0.0)
+            } else {
+                0.0
+            };
+            let d = contact_damping(&contact, p, v);
+            let negligible = 1e-9;
+            if spring.abs() < negligible && d.iter().flatten().all(|x| x.abs() < negligible) {
                 continue;
             }
             let cols = &jac.columns[c * n..(c + 1) * n];
-            for &k in &jac.support_of[c] {
+            let support = &jac.support_of[c];
+            for (a, &k) in support.iter().enumerate() {
                 let jk = cols[k];
                 // D_c J_c column k.
                 let djk = [0, 1, 2].map(|r| d[r][0] * jk[0] + d[r][1] * jk[1] + d[r][2] * jk[2]);
-                for &l in &jac.support_of[c] {
+                for &l in &support[a..] {
                     let jl = cols[l];
                     jac.damping[l * n + k] += jl[0] * djk[0] + jl[1] * djk[1] + jl[2] * djk[2];
+                    jac.stiffness[l * n + k] += spring * jl[1] * jk[1];
                 }
+            }
+        }
+        for l in 0..n {
+            for k in l + 1..n {
+                jac.damping[l * n + k] = jac.damping[k * n + l];
+                jac.stiffness[l * n + k] = jac.stiffness[k * n + l];
             }
         }
         for spring in &support.springs {
@@ -438,18 +459,24 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         let sys = self.system();
         let (n, n_m) = (layout.n_q, layout.n_muscle);
         let (_, jac, _) = self.jacobian_parts();
-        let g = |d: f64| 1.0 / (1.0 - c * d);
         if jac.factored_shift != Some(c) {
-            for (i, a) in jac.lu.iter_mut().enumerate() {
-                *a = jac.mass[i] - c * jac.damping[i] - c * c * jac.stiffness[i];
+            for (a, ((m, d), k)) in jac
+                .lu
+                .iter_mut()
+                .zip(jac.mass.iter().zip(&jac.damping).zip(&jac.stiffness))
+            {
+                *a = m - c * d - c * c * k;
             }
             for i in 0..n_m {
+                jac.g_l_ce[i] = 1.0 / (1.0 - c * jac.d_l_ce[i]);
+                jac.g_activation[i] = 1.0 / (1.0 - c * jac.d_activation[i]);
                 let w = c * c * jac.d_force_d_mtu[i]
-                    + c * c * c * jac.d_force_d_l_ce[i] * g(jac.d_l_ce[i]) * jac.d_rate_d_mtu[i];
-                let row = &jac.arms[i * n..(i + 1) * n];
-                for &k in &jac.crossed[i] {
-                    for &l in &jac.crossed[i] {
-                        jac.lu[k * n + l] += w * row[k] * row[l];
+                    + c * c * c * jac.d_force_d_l_ce[i] * jac.g_l_ce[i] * jac.d_rate_d_mtu[i];
+                let entries = &jac.arm_entries[jac.arm_offsets[i]..jac.arm_offsets[i + 1]];
+                for &(k, rk) in entries {
+                    let row = &mut jac.lu[k * n..(k + 1) * n];
+                    for &(l, rl) in entries {
+                        row[l] += w * rk * rl;
                     }
                 }
             }
@@ -464,24 +491,24 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         let (vq, rest) = v.split_at_mut(n);
         let (vu, rest) = rest.split_at_mut(n);
         let (va, vl) = rest.split_at_mut(n_m);
-        // R v_q per muscle.
-        for i in 0..n_m {
-            let row = &jac.arms[i * n..(i + 1) * n];
-            jac.arm_v[i] = jac.crossed[i].iter().map(|&k| row[k] * vq[k]).sum();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        for ((r, m), k) in jac
+            .rhs
+            .iter_mut()
+            .zip(jac.mass.chunks_exact(n))
+            .zip(jac.stiffness.chunks_exact(n))
+        {
+            *r = dot(m, vu) + c * dot(k, vq);
         }
-        for i in 0..n {
-            jac.rhs[i] = (0..n)
-                .map(|j| jac.mass[i * n + j] * vu[j] + c * jac.stiffness[i * n + j] * vq[j])
-                .sum();
-        }
         for i in 0..n_m {
-            let coefficient = -c * jac.d_force_d_mtu[i] * jac.arm_v[i]
+            let entries = &jac.arm_entries[jac.arm_offsets[i]..jac.arm_offsets[i + 1]];
+            let arm_v: f64 = entries.iter().map(|&(k, r)| r * vq[k]).sum();
+            let coefficient = -c * jac.d_force_d_mtu[i] * arm_v
                 + c * jac.d_force_d_l_ce[i]
-                    * g(jac.d_l_ce[i])
-                    * (vl[i] - c * jac.d_rate_d_mtu[i] * jac.arm_v[i]);
-            let row = &jac.arms[i * n..(i + 1) * n];
-            for &k in &jac.crossed[i] {
-                jac.rhs[k] += row[k] * coefficient;
+                    * jac.g_l_ce[i]
+                    * (vl[i] - c * jac.d_rate_d_mtu[i] * arm_v);
+            for &(k, r) in entries {
+                jac.rhs[k] += r * coefficient;
             }
         }
         crate::solve::lu_solve(&jac.lu, n, &jac.pivots, &mut jac.rhs);
@@ -490,12 +517,12 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             *q += c * u;
         }
         for i in 0..n_m {
-            let row = &jac.arms[i * n..(i + 1) * n];
-            let arm_zq: f64 = jac.crossed[i].iter().map(|&k| row[k] * vq[k]).sum();
-            vl[i] = g(jac.d_l_ce[i]) * (vl[i] - c * jac.d_rate_d_mtu[i] * arm_zq);
+            let entries = &jac.arm_entries[jac.arm_offsets[i]..jac.arm_offsets[i + 1]];
+            let arm_zq: f64 = entries.iter().map(|&(k, r)| r * vq[k]).sum();
+            vl[i] = jac.g_l_ce[i] * (vl[i] - c * jac.d_rate_d_mtu[i] * arm_zq);
         }
-        for (z, d) in va.iter_mut().zip(&jac.d_activation) {
-            *z *= g(*d);
+        for (z, g) in va.iter_mut().zip(&jac.g_activation) {
+            *z *= g;
         }
         Ok(())
     }

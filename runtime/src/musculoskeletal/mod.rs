@@ -31,7 +31,7 @@ pub use simulate::{
     SimulationError, SimulationSettings, SimulationStats,
 };
 pub use state::{
-    initial_fibre_length, initial_state, name_indices, state_names, InitialState,
+    initial_fibre_length, initial_state, name_indices, standing_posture, state_names, InitialState,
     InitialStateError, StateLayout,
 };
 pub use stimulation::{

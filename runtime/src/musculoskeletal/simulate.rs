@@ -95,6 +95,14 @@ impl Stepper {
         }
     }
 
+    /// The model was just evaluated at the start of the next interval ([`deliver`]):
+    /// Rosenbrock-W starts from that rate instead of evaluating it again.
+    fn reuse_rate(&mut self, ode: &MusculoskeletalOde<'_>) {
+        if let Stepper::Rosenbrock(r) = self {
+            r.set_initial_rate(ode.last_rate());
+        }
+    }
+
     fn set_h_init(&mut self, h: f64) {
         match self {
             Stepper::Rosenbrock(r) => r.h_init = Some(h),
@@ -309,6 +317,7 @@ pub fn simulate(
     deliver(ode, 0.0, x, &mut stats)?;
     for w in times.windows(2) {
         let (t0, t1) = (w[0], w[1]);
+        stepper.reuse_rate(ode);
         let step: IntegrationStats = stepper
             .integrate(ode, t0, t1, x)
             .map_err(|e| failed(ode, x, e))?;

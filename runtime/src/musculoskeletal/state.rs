@@ -242,3 +242,31 @@ pub fn initial_state(
     }
     Ok(InitialState { x, slack })
 }
+
+/// The neutral posture standing on the contact points: every coordinate 0, `pelvis_ty` (if the
+/// model has it) such that the lowest contact point sits at the static height for an equal
+/// share of the body weight.
+pub fn standing_posture(sys: &dyn System) -> Vec<f64> {
+    let n = sys.n_q();
+    let mut q = vec![0.0; n];
+    let n_contact = sys.contact_points().len();
+    let Some(ty) = sys
+        .coordinate_names()
+        .iter()
+        .position(|c| *c == "pelvis_ty")
+    else {
+        return q;
+    };
+    if n_contact == 0 {
+        return q;
+    }
+    let mut positions = vec![[0.0; 3]; n_contact];
+    let mut velocities = positions.clone();
+    sys.contact_kinematics(&q, &vec![0.0; n], &mut positions, &mut velocities);
+    let lowest = positions.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+    let load = sys.total_mass() * 9.81 / n_contact as f64;
+    let height =
+        crate::contact::anderson::static_height(&crate::contact::THESIS, load).unwrap_or(0.0);
+    q[ty] = height - lowest;
+    q
+}
