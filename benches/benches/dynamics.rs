@@ -68,6 +68,7 @@ fn trait_path(c: &mut Criterion, sys: &'static dyn runtime::system::System) {
                 &d.tau,
                 &d.point_forces,
                 &d.tensions,
+                &d.lines,
                 &mut d.udot,
             );
             black_box(&d.udot);

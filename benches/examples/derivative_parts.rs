@@ -44,8 +44,9 @@ fn main() {
         ode.derivative(0.0, black_box(&x), &mut dx).unwrap()
     });
     let (mut l, mut s) = (vec![0.0; nm], vec![0.0; nm]);
+    let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
     time("muscle_paths", || {
-        sys.muscle_paths(black_box(&q), &u, &mut l, &mut s)
+        sys.muscle_paths(black_box(&q), &u, &mut l, &mut s, &mut lines)
     });
     let nc = sys.contact_points().len();
     let (mut p, mut v) = (vec![[0.0; 3]; nc], vec![[0.0; 3]; nc]);
@@ -58,10 +59,10 @@ fn main() {
     let zero_t = vec![0.0; nm];
     let mut ud = vec![0.0; n];
     time("accelerations", || {
-        sys.accelerations(black_box(&q), &u, &tau, &pf, &t, &mut ud)
+        sys.accelerations(black_box(&q), &u, &tau, &pf, &t, &lines, &mut ud)
     });
     time("accelerations (zero tension)", || {
-        sys.accelerations(black_box(&q), &u, &tau, &pf, &zero_t, &mut ud)
+        sys.accelerations(black_box(&q), &u, &tau, &pf, &zero_t, &lines, &mut ud)
     });
     let mut m = vec![0.0; n * n];
     time("mass_matrix", || sys.mass_matrix(black_box(&q), &mut m));

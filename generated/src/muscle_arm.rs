@@ -3,7 +3,7 @@
 //! Planar two-link arm, three muscles (one with a conditional via point), one contact point
 //!
 //! 2 coordinates, 3 bodies, 1 points (1 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 663 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 598 operations in all.
 #![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
@@ -79,6 +79,20 @@ pub const MUSCLE_PARAMS: [MuscleParams; N_MUSCLES] = [
         fast_twitch_fraction: 0.4,
         mass: 0.0,
     },
+
+];
+
+/// Number of muscle path segments that can join two different links.
+pub const N_MUSCLE_SEGMENTS: usize = 4;
+
+/// The muscle path segments, in the order of the `lines` of [`muscle_paths`] and
+/// [`accelerations`]: (muscle, first path point, last path point), the points
+/// indexing the muscle's path points.
+pub const MUSCLE_SEGMENTS: [(usize, usize, usize); N_MUSCLE_SEGMENTS] = [
+    (0, 0, 2),
+    (0, 1, 2),
+    (1, 0, 1),
+    (2, 0, 1),
 
 ];
 
@@ -335,14 +349,17 @@ pub fn forcing(
 }
 
 /// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
-/// and the tree-sparse `LᵀDL` solve, unrolled. A mass matrix that is not positive
-/// definite (a singular configuration) shows as non-finite accelerations.
+/// and the tree-sparse `LᵀDL` solve, unrolled. The tensions act along `lines`, the
+/// segments' lines of action that [`muscle_paths`] returned at the same `q` (the path
+/// geometry is not recomputed). A mass matrix that is not positive definite (a
+/// singular configuration) shows as non-finite accelerations.
 pub fn accelerations(
     q: &[f64; N_Q],
     u: &[f64; N_Q],
     tau: &[f64; N_Q],
     point_forces: &[[f64; 3]; N_FORCE_POINTS],
     tensions: &[f64; N_MUSCLES],
+    lines: &[[f64; 6]; N_MUSCLE_SEGMENTS],
     udot: &mut [f64; N_Q],
 ) {
     let q_shoulder_flexion = q[0];
@@ -389,180 +406,101 @@ pub fn accelerations(
     let t27 = t13 - t25;
     let t28 = 1.2 * t26;
     let t29 = 1.2 * t27;
-    let t30 = cos_q_shoulder_flexion * 0.03;
-    let t31 = sin_q_shoulder_flexion * 0.05;
-    let t32 = t30 - t31;
-    let t33 = sin_q_shoulder_flexion * 0.03;
-    let t34 = cos_q_shoulder_flexion * 0.05;
-    let t35 = t33 + t34;
-    let t36 = 1.5 + t35;
-    let t37 = cos_q_shoulder_flexion * 0.035;
-    let t38 = sin_q_shoulder_flexion * 0.28;
-    let t39 = t37 + t38;
-    let t40 = sin_q_shoulder_flexion * 0.035;
-    let t41 = cos_q_shoulder_flexion * 0.28;
-    let t42 = t40 - t41;
-    let t43 = 1.5 + t42;
-    let t44 = t16 * 0.02;
-    let t45 = t19 * 0.04;
-    let t46 = t44 + t45;
-    let t47 = t19 * 0.02;
-    let t48 = t16 * 0.04;
-    let t49 = t47 - t48;
-    let t50 = t20 + t46;
-    let t51 = t22 + t49;
-    let t52 = if 0.5235987755982988 <= q_elbow_flexion
-        && q_elbow_flexion <= 2.9670597283903604
-    {
-        1.0
-    } else {
-        0.0
-    };
-    let t53 = 1.0 - t52;
-    let t54 = t50 - t32;
-    let t55 = t51 - t36;
-    let t56 = t54 * t54;
-    let t57 = t55 * t55;
-    let t58 = t56 + t57;
-    let t59 = t58.sqrt();
-    let t60 = t54 / t59;
-    let t61 = t55 / t59;
-    let t62 = tension_biarticular_flexor * t53;
-    let t63 = t60 * t62;
-    let t64 = t61 * t62;
-    let t65 = t50 - t39;
-    let t66 = t51 - t43;
-    let t67 = t65 * t65;
-    let t68 = t66 * t66;
-    let t69 = t67 + t68;
-    let t70 = t69.sqrt();
-    let t71 = t65 / t70;
-    let t72 = t66 / t70;
-    let t73 = tension_biarticular_flexor * t52;
-    let t74 = t71 * t73;
-    let t75 = t72 * t73;
-    let t76 = t63 + t74;
-    let t77 = t64 + t75;
-    let t78 = t31 - t30;
-    let t79 = 1.5 - t35;
-    let t80 = t16 * 0.025;
-    let t81 = t47 + t80;
-    let t82 = t19 * 0.025;
-    let t83 = t44 - t82;
-    let t84 = t20 - t81;
-    let t85 = t22 + t83;
-    let t86 = t84 - t78;
-    let t87 = t85 - t79;
-    let t88 = t86 * t86;
-    let t89 = t87 * t87;
-    let t90 = t88 + t89;
-    let t91 = t90.sqrt();
-    let t92 = t86 / t91;
-    let t93 = t87 / t91;
-    let t94 = tension_elbow_extensor * t92;
-    let t95 = tension_elbow_extensor * t93;
-    let t96 = sin_q_shoulder_flexion * 0.12;
-    let t97 = t30 + t96;
-    let t98 = cos_q_shoulder_flexion * 0.12;
-    let t99 = t33 - t98;
-    let t100 = 1.5 + t99;
-    let t101 = t97 + (-0.06);
-    let t102 = t100 + (-1.4);
-    let t103 = t101 * t101;
-    let t104 = t102 * t102;
-    let t105 = t103 + t104;
-    let t106 = 0.0001 + t105;
-    let t107 = t106.sqrt();
-    let t108 = t101 / t107;
-    let t109 = t102 / t107;
-    let t110 = tension_shoulder_flexor * t108;
-    let t111 = tension_shoulder_flexor * t109;
-    let t112 = sin_q_shoulder_flexion * 2.943;
-    let t113 = t26 * 0.144;
-    let t114 = f_hand_x * t16;
-    let t115 = f_hand_y * t19;
-    let t116 = t114 + t115;
-    let t117 = f_hand_x * t19;
-    let t118 = f_hand_y * t16;
-    let t119 = t118 - t117;
-    let t120 = t116 * 0.25;
-    let t121 = t116 - t28;
-    let t122 = t29 + t119;
-    let t123 = t120 - t113;
-    let t124 = t32 * t64;
-    let t125 = t36 * t63;
-    let t126 = t124 - t125;
-    let t127 = t39 * t75;
-    let t128 = t43 * t74;
-    let t129 = t127 - t128;
-    let t130 = t126 + t129;
-    let t131 = t50 * t77;
-    let t132 = t51 * t76;
-    let t133 = t132 - t131;
-    let t134 = t78 * t95;
-    let t135 = t79 * t94;
-    let t136 = t134 - t135;
-    let t137 = t76 + t94;
-    let t138 = t77 + t95;
-    let t139 = t130 + t136;
-    let t140 = t84 * t95;
-    let t141 = t85 * t94;
-    let t142 = t141 - t140;
-    let t143 = t133 + t142;
-    let t144 = t97 * t111;
-    let t145 = t100 * t110;
-    let t146 = t145 - t144;
-    let t147 = t137 - t110;
-    let t148 = t139 + t146;
-    let t149 = 1.5 * t147;
-    let t150 = t148 + t149;
-    let t151 = t150 - t112;
-    let t152 = t20 * t138;
-    let t153 = t22 * t137;
-    let t154 = t153 - t152;
-    let t155 = t143 - t154;
-    let t156 = t16 * t137;
-    let t157 = t19 * t138;
-    let t158 = t156 + t157;
-    let t159 = t19 * t137;
-    let t160 = t16 * t138;
-    let t161 = t159 - t160;
-    let t162 = t121 - t158;
-    let t163 = t122 + t161;
-    let t164 = t123 + t155;
-    let t165 = cos_q_elbow_flexion * 0.043199999999999995;
-    let t166 = cos_q_elbow_flexion * 0.08639999999999999;
-    let t167 = t166 + 0.108;
-    let t168 = 0.023280000000000002 + t167;
-    let t169 = 0.06 + t168;
-    let t170 = cos_q_elbow_flexion * t162;
-    let t171 = sin_q_elbow_flexion * t163;
-    let t172 = t170 - t171;
-    let t173 = 0.3 * t172;
-    let t174 = t164 + t173;
-    let t175 = t151 + t174;
-    let t176 = tau_shoulder_flexion + t175;
-    let t177 = tau_elbow_flexion + t164;
-    let t178 = 0.023280000000000002 + t165;
-    let t179 = t178 / 0.023280000000000002;
-    let t180 = t178 * t179;
-    let t181 = t169 - t180;
-    let t182 = t177 * t179;
-    let t183 = t176 - t182;
-    let t184 = t183 / t181;
-    let t185 = t177 / 0.023280000000000002;
-    let t186 = t179 * t184;
-    let t187 = t185 - t186;
-    udot[0] = t184;
-    udot[1] = t187;
+    let line0_fx = lines[0][0];
+    let line0_fy = lines[0][1];
+    let line0_mz = lines[0][5];
+    let line1_fx = lines[1][0];
+    let line1_fy = lines[1][1];
+    let line1_mz = lines[1][5];
+    let line2_fx = lines[2][0];
+    let line2_fy = lines[2][1];
+    let line2_mz = lines[2][5];
+    let line3_fx = lines[3][0];
+    let line3_mz = lines[3][5];
+    let t30 = tension_biarticular_flexor * line0_fx;
+    let t31 = tension_biarticular_flexor * line0_fy;
+    let t32 = tension_biarticular_flexor * line0_mz;
+    let t33 = tension_biarticular_flexor * line1_fx;
+    let t34 = tension_biarticular_flexor * line1_fy;
+    let t35 = tension_biarticular_flexor * line1_mz;
+    let t36 = t30 + t33;
+    let t37 = t31 + t34;
+    let t38 = t32 + t35;
+    let t39 = tension_elbow_extensor * line2_fx;
+    let t40 = tension_elbow_extensor * line2_fy;
+    let t41 = tension_elbow_extensor * line2_mz;
+    let t42 = t36 + t39;
+    let t43 = t37 + t40;
+    let t44 = t38 + t41;
+    let t45 = tension_shoulder_flexor * line3_fx;
+    let t46 = tension_shoulder_flexor * line3_mz;
+    let t47 = t42 - t45;
+    let t48 = t44 - t46;
+    let t49 = sin_q_shoulder_flexion * 2.943;
+    let t50 = t26 * 0.144;
+    let t51 = f_hand_x * t16;
+    let t52 = f_hand_y * t19;
+    let t53 = t51 + t52;
+    let t54 = f_hand_x * t19;
+    let t55 = f_hand_y * t16;
+    let t56 = t55 - t54;
+    let t57 = t53 * 0.25;
+    let t58 = t53 - t28;
+    let t59 = t29 + t56;
+    let t60 = t57 - t50;
+    let t61 = cos_q_elbow_flexion * 0.043199999999999995;
+    let t62 = cos_q_elbow_flexion * 0.08639999999999999;
+    let t63 = t62 + 0.108;
+    let t64 = 0.023280000000000002 + t63;
+    let t65 = 0.06 + t64;
+    let t66 = 0.023280000000000002 + t61;
+    let t67 = 1.5 * t47;
+    let t68 = t48 + t67;
+    let t69 = t68 - t49;
+    let t70 = t20 * t43;
+    let t71 = t22 * t42;
+    let t72 = t71 - t70;
+    let t73 = t44 + t72;
+    let t74 = t16 * t42;
+    let t75 = t19 * t43;
+    let t76 = t74 + t75;
+    let t77 = t19 * t42;
+    let t78 = t16 * t43;
+    let t79 = t77 - t78;
+    let t80 = t58 - t76;
+    let t81 = t59 + t79;
+    let t82 = t60 - t73;
+    let t83 = cos_q_elbow_flexion * t80;
+    let t84 = sin_q_elbow_flexion * t81;
+    let t85 = t83 - t84;
+    let t86 = 0.3 * t85;
+    let t87 = t82 + t86;
+    let t88 = t69 + t87;
+    let t89 = tau_shoulder_flexion + t88;
+    let t90 = tau_elbow_flexion + t82;
+    let t91 = t66 / 0.023280000000000002;
+    let t92 = t66 * t91;
+    let t93 = t65 - t92;
+    let t94 = t90 * t91;
+    let t95 = t89 - t94;
+    let t96 = t95 / t93;
+    let t97 = t90 / 0.023280000000000002;
+    let t98 = t91 * t96;
+    let t99 = t97 - t98;
+    udot[0] = t96;
+    udot[1] = t99;
 }
 
-/// Musculotendon length and lengthening speed of every muscle.
+/// Musculotendon length and lengthening speed of every muscle, and the line of
+/// action per unit tension of every segment of [`MUSCLE_SEGMENTS`], ground frame:
+/// `(w e, p × w e)` with `e` the unit vector from the first point `p` to the last and
+/// `w` 1 while the segment is part of the path, else 0.
 pub fn muscle_paths(
     q: &[f64; N_Q],
     u: &[f64; N_Q],
     length: &mut [f64; N_MUSCLES],
     speed: &mut [f64; N_MUSCLES],
+    lines: &mut [[f64; 6]; N_MUSCLE_SEGMENTS],
 ) {
     let q_shoulder_flexion = q[0];
     let q_elbow_flexion = q[1];
@@ -646,74 +584,101 @@ pub fn muscle_paths(
     let t66 = t60 * t64;
     let t67 = t65 + t66;
     let t68 = t52 * t67;
-    let t69 = t38 - t25;
-    let t70 = t39 - t29;
-    let t71 = t69 * t69;
-    let t72 = t70 * t70;
-    let t73 = t71 + t72;
-    let t74 = t73.sqrt();
-    let t75 = t69 / t74;
-    let t76 = t70 / t74;
-    let t77 = t50 * t74;
-    let t78 = t62 + t77;
-    let t79 = t30 + t48;
-    let t80 = t49 - t31;
-    let t81 = t75 * t79;
-    let t82 = t76 * t80;
-    let t83 = t81 + t82;
-    let t84 = t50 * t83;
-    let t85 = t68 + t84;
-    let t86 = t15 - t14;
-    let t87 = 1.5 - t19;
-    let t88 = u_shoulder_flexion * t86;
-    let t89 = t7 * 0.025;
-    let t90 = t35 + t89;
-    let t91 = t10 * 0.025;
-    let t92 = t32 - t91;
-    let t93 = t11 - t90;
-    let t94 = t13 + t92;
-    let t95 = t4 * t92;
-    let t96 = t4 * t90;
-    let t97 = t42 - t95;
-    let t98 = t45 - t96;
-    let t99 = t93 - t86;
-    let t100 = t94 - t87;
-    let t101 = t99 * t99;
-    let t102 = t100 * t100;
-    let t103 = t101 + t102;
-    let t104 = t103.sqrt();
-    let t105 = t99 / t104;
-    let t106 = t100 / t104;
-    let t107 = t97 - t21;
-    let t108 = t98 - t88;
-    let t109 = t105 * t107;
-    let t110 = t106 * t108;
-    let t111 = t109 + t110;
-    let t112 = sin_q_shoulder_flexion * 0.12;
-    let t113 = t14 + t112;
-    let t114 = cos_q_shoulder_flexion * 0.12;
-    let t115 = t17 - t114;
-    let t116 = 1.5 + t115;
-    let t117 = u_shoulder_flexion * t115;
-    let t118 = u_shoulder_flexion * t113;
-    let t119 = t113 + (-0.06);
-    let t120 = t116 + (-1.4);
-    let t121 = t119 * t119;
-    let t122 = t120 * t120;
-    let t123 = t121 + t122;
-    let t124 = 0.0001 + t123;
-    let t125 = t124.sqrt();
-    let t126 = t119 / t125;
-    let t127 = t120 / t125;
-    let t128 = t117 * t126;
-    let t129 = t118 * t127;
-    let t130 = t129 - t128;
-    length[0] = t78;
-    speed[0] = t85;
-    length[1] = t104;
-    speed[1] = t111;
-    length[2] = t125;
-    speed[2] = t130;
+    let t69 = t52 * t59;
+    let t70 = t52 * t60;
+    let t71 = t16 * t70;
+    let t72 = t20 * t69;
+    let t73 = t71 - t72;
+    let t74 = t38 - t25;
+    let t75 = t39 - t29;
+    let t76 = t74 * t74;
+    let t77 = t75 * t75;
+    let t78 = t76 + t77;
+    let t79 = t78.sqrt();
+    let t80 = t74 / t79;
+    let t81 = t75 / t79;
+    let t82 = t50 * t79;
+    let t83 = t62 + t82;
+    let t84 = t30 + t48;
+    let t85 = t49 - t31;
+    let t86 = t80 * t84;
+    let t87 = t81 * t85;
+    let t88 = t86 + t87;
+    let t89 = t50 * t88;
+    let t90 = t68 + t89;
+    let t91 = t50 * t80;
+    let t92 = t50 * t81;
+    let t93 = t25 * t92;
+    let t94 = t29 * t91;
+    let t95 = t93 - t94;
+    let t96 = t15 - t14;
+    let t97 = 1.5 - t19;
+    let t98 = u_shoulder_flexion * t96;
+    let t99 = t7 * 0.025;
+    let t100 = t35 + t99;
+    let t101 = t10 * 0.025;
+    let t102 = t32 - t101;
+    let t103 = t11 - t100;
+    let t104 = t13 + t102;
+    let t105 = t4 * t102;
+    let t106 = t4 * t100;
+    let t107 = t42 - t105;
+    let t108 = t45 - t106;
+    let t109 = t103 - t96;
+    let t110 = t104 - t97;
+    let t111 = t109 * t109;
+    let t112 = t110 * t110;
+    let t113 = t111 + t112;
+    let t114 = t113.sqrt();
+    let t115 = t109 / t114;
+    let t116 = t110 / t114;
+    let t117 = t107 - t21;
+    let t118 = t108 - t98;
+    let t119 = t115 * t117;
+    let t120 = t116 * t118;
+    let t121 = t119 + t120;
+    let t122 = t96 * t116;
+    let t123 = t97 * t115;
+    let t124 = t122 - t123;
+    let t125 = sin_q_shoulder_flexion * 0.12;
+    let t126 = t14 + t125;
+    let t127 = cos_q_shoulder_flexion * 0.12;
+    let t128 = t17 - t127;
+    let t129 = 1.5 + t128;
+    let t130 = u_shoulder_flexion * t128;
+    let t131 = u_shoulder_flexion * t126;
+    let t132 = t126 + (-0.06);
+    let t133 = t129 + (-1.4);
+    let t134 = t132 * t132;
+    let t135 = t133 * t133;
+    let t136 = t134 + t135;
+    let t137 = 0.0001 + t136;
+    let t138 = t137.sqrt();
+    let t139 = t132 / t138;
+    let t140 = t133 / t138;
+    let t141 = (-0.01) / t138;
+    let t142 = t130 * t139;
+    let t143 = t131 * t140;
+    let t144 = t143 - t142;
+    let t145 = 1.4 * t141;
+    let t146 = 0.02 * t140;
+    let t147 = t145 - t146;
+    let t148 = 0.02 * t139;
+    let t149 = 0.06 * t141;
+    let t150 = t148 - t149;
+    let t151 = 0.06 * t140;
+    let t152 = 1.4 * t139;
+    let t153 = t151 - t152;
+    length[0] = t83;
+    speed[0] = t90;
+    length[1] = t114;
+    speed[1] = t121;
+    length[2] = t138;
+    speed[2] = t144;
+    lines[0] = [t69, t70, 0.0, 0.0, 0.0, t73];
+    lines[1] = [t91, t92, 0.0, 0.0, 0.0, t95];
+    lines[2] = [t115, t116, 0.0, 0.0, 0.0, t124];
+    lines[3] = [t139, t140, t141, t147, t150, t153];
 }
 
 /// Ground-frame position and velocity of every contact point.

@@ -51,6 +51,14 @@ pub const MUSCLES: [&str; N_MUSCLES] = [];
 /// Muscle parameters (appendix F units converted to SI: pennation in rad).
 pub const MUSCLE_PARAMS: [MuscleParams; N_MUSCLES] = [];
 
+/// Number of muscle path segments that can join two different links.
+pub const N_MUSCLE_SEGMENTS: usize = 0;
+
+/// The muscle path segments, in the order of the `lines` of [`muscle_paths`] and
+/// [`accelerations`]: (muscle, first path point, last path point), the points
+/// indexing the muscle's path points.
+pub const MUSCLE_SEGMENTS: [(usize, usize, usize); N_MUSCLE_SEGMENTS] = [];
+
 /// Number of ground-contact points.
 pub const N_CONTACTS: usize = 0;
 
@@ -87,14 +95,17 @@ pub fn forcing(
 }
 
 /// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
-/// and the tree-sparse `LᵀDL` solve, unrolled. A mass matrix that is not positive
-/// definite (a singular configuration) shows as non-finite accelerations.
+/// and the tree-sparse `LᵀDL` solve, unrolled. The tensions act along `lines`, the
+/// segments' lines of action that [`muscle_paths`] returned at the same `q` (the path
+/// geometry is not recomputed). A mass matrix that is not positive definite (a
+/// singular configuration) shows as non-finite accelerations.
 pub fn accelerations(
     q: &[f64; N_Q],
     u: &[f64; N_Q],
     tau: &[f64; N_Q],
     point_forces: &[[f64; 3]; N_FORCE_POINTS],
     tensions: &[f64; N_MUSCLES],
+    lines: &[[f64; 6]; N_MUSCLE_SEGMENTS],
     udot: &mut [f64; N_Q],
 ) {
     let q_theta = q[0];
@@ -106,12 +117,16 @@ pub fn accelerations(
     udot[0] = t3;
 }
 
-/// Musculotendon length and lengthening speed of every muscle.
+/// Musculotendon length and lengthening speed of every muscle, and the line of
+/// action per unit tension of every segment of [`MUSCLE_SEGMENTS`], ground frame:
+/// `(w e, p × w e)` with `e` the unit vector from the first point `p` to the last and
+/// `w` 1 while the segment is part of the path, else 0.
 pub fn muscle_paths(
     q: &[f64; N_Q],
     u: &[f64; N_Q],
     length: &mut [f64; N_MUSCLES],
     speed: &mut [f64; N_MUSCLES],
+    lines: &mut [[f64; 6]; N_MUSCLE_SEGMENTS],
 ) {}
 
 /// Ground-frame position and velocity of every contact point.

@@ -219,3 +219,80 @@ fn mass_matrix_and_forcing_equal_the_recursive_algorithms() {
     }
     eprintln!("worst relative difference: {worst:e}");
 }
+
+/// With muscles, in both formulations: the forcing with the muscles' pull from the line
+/// inputs, fed the segments' lines from the path geometry, equals the self-contained forcing;
+/// the two formulations agree; and the accelerations solve `M u' = F`.
+#[test]
+fn forcing_from_the_lines_equals_the_forcing_from_the_path_geometry() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for file in ["models/muscle_arm.toml", "models/kudo1seg.toml"] {
+        let model = modelc::model::load(&root.join(file)).unwrap_or_else(|d| panic!("{d}"));
+        let tree = model.tree();
+        let elements = model.force_elements(&tree);
+        let (n, n_m) = (tree.n_q(), elements.muscles.len());
+        let n_force = tree.force_points().len();
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let states: Vec<Vec<f64>> = (0..3)
+            .map(|_| {
+                let mut vars = Vec::new();
+                vars.extend((0..n).map(|_| rng.gen_range(-1.0..1.0)));
+                vars.extend((0..n).map(|_| rng.gen_range(-2.0..2.0)));
+                vars.extend((0..n).map(|_| rng.gen_range(-5.0..5.0)));
+                vars.extend((0..3 * n_force).map(|_| rng.gen_range(-10.0..10.0)));
+                vars.extend((0..n_m).map(|_| rng.gen_range(0.0..1000.0)));
+                vars
+            })
+            .collect();
+        let mut results = Vec::new();
+        for formulation in [kane::Formulation::PerBody, kane::Formulation::Composite] {
+            let eqs = kane::derive_model(&tree, &elements, formulation);
+            let segments = &eqs.muscle_segments;
+            assert!(!segments.is_empty(), "{file}: no segments");
+            assert_eq!(eqs.inputs.lines.len(), segments.len());
+            for vars in &states {
+                // The lines from the geometry (they do not depend on the line inputs), then
+                // everything with those lines as inputs.
+                let mut all = vars.clone();
+                all.resize(vars.len() + 6 * segments.len(), 0.0);
+                let values = eqs.graph.eval_all(&all);
+                for (s, segment) in segments.iter().enumerate() {
+                    for c in 0..6 {
+                        all[vars.len() + 6 * s + c] = values[segment.line[c].index()];
+                    }
+                }
+                let values = eqs.graph.eval_all(&all);
+                let read = |ids: &[modelc::expr::Id]| -> Vec<f64> {
+                    ids.iter().map(|id| values[id.index()]).collect()
+                };
+                let (forcing, from_lines) = (read(&eqs.forcing), read(&eqs.forcing_from_lines));
+                let d = relative_difference(&from_lines, &forcing);
+                assert!(
+                    d < 1e-12,
+                    "{file} {formulation:?}: forcing from lines differs by {d:e}"
+                );
+                let m = read(&eqs.mass_matrix);
+                let udot = read(&eqs.accelerations);
+                let residual: Vec<f64> = (0..n)
+                    .map(|i| (0..n).map(|j| m[i * n + j] * udot[j]).sum())
+                    .collect();
+                let d = relative_difference(&residual, &forcing);
+                assert!(d < 1e-10, "{file} {formulation:?}: M u' − F = {d:e}");
+                results.push((forcing, udot));
+            }
+        }
+        let (per_body, composite) = results.split_at(states.len());
+        for (a, b) in per_body.iter().zip(composite) {
+            let d = relative_difference(&a.0, &b.0);
+            assert!(
+                d < 1e-10,
+                "{file}: the formulations' forcing differs by {d:e}"
+            );
+            let d = relative_difference(&a.1, &b.1);
+            assert!(
+                d < 1e-10,
+                "{file}: the formulations' accelerations differ by {d:e}"
+            );
+        }
+    }
+}

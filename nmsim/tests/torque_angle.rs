@@ -51,7 +51,8 @@ fn neutral_torque_equals_finite_difference_arms_times_forces() {
     let zeros = vec![0.0; n];
     let lengths_at = |q: &[f64]| {
         let (mut l, mut v) = (vec![0.0; n_m], vec![0.0; n_m]);
-        s.muscle_paths(q, &zeros, &mut l, &mut v);
+        let mut lines = vec![[0.0; 6]; s.muscle_segments()];
+        s.muscle_paths(q, &zeros, &mut l, &mut v, &mut lines);
         l
     };
     let l0 = lengths_at(&zeros);

@@ -3,7 +3,7 @@
 
 use crate::integrate::{Ode, OdeError};
 use crate::solve::{ltdl_factor, ltdl_solve, SolveError};
-use crate::system::System;
+use crate::system::{Line, System};
 use crate::tree::Vec3;
 
 /// State, inputs, stage outputs and scratch of one [`System`], allocated once by
@@ -30,6 +30,13 @@ pub struct Data {
     pub udot: Vec<f64>,
     /// Stage output: coordinate rates `q'`, `n_q`.
     pub qdot: Vec<f64>,
+    /// Stage output of [`PassiveOde`]: musculotendon lengths, `n_muscles`.
+    pub muscle_length: Vec<f64>,
+    /// Stage output of [`PassiveOde`]: musculotendon lengthening speeds, `n_muscles`.
+    pub muscle_speed: Vec<f64>,
+    /// Stage output of [`PassiveOde`]: the muscle path segments' lines of action,
+    /// [`System::muscle_segments`].
+    pub lines: Vec<Line>,
     /// Scratch: the `Lᵀ D L` factor of the mass matrix, `n_q × n_q`.
     factor: Vec<f64>,
 }
@@ -49,6 +56,9 @@ impl Data {
             forcing: vec![0.0; n],
             udot: vec![0.0; n],
             qdot: vec![0.0; n],
+            muscle_length: vec![0.0; sys.muscle_names().len()],
+            muscle_speed: vec![0.0; sys.muscle_names().len()],
+            lines: vec![[0.0; 6]; sys.muscle_segments()],
             factor: vec![0.0; n * n],
         }
     }
@@ -106,7 +116,9 @@ impl<'a> PassiveOde<'a> {
     /// If `data` was made for a system of another size.
     pub fn new(sys: &'a dyn System, data: &'a mut Data) -> Self {
         assert!(
-            data.n_q == sys.n_q() && data.point_forces.len() == sys.force_points().len(),
+            data.n_q == sys.n_q()
+                && data.point_forces.len() == sys.force_points().len()
+                && data.lines.len() == sys.muscle_segments(),
             "Data made for another system than `{}`",
             sys.name()
         );
@@ -124,10 +136,27 @@ impl Ode for PassiveOde<'_> {
         let (q, u) = x.split_at(n);
         let (qdot, udot) = dxdt.split_at_mut(n);
         self.sys.coordinate_rates(q, u, qdot);
+        // The tensions act along the path segments' lines at this q.
+        let data = &mut *self.data;
+        if !data.lines.is_empty() {
+            self.sys.muscle_paths(
+                q,
+                u,
+                &mut data.muscle_length,
+                &mut data.muscle_speed,
+                &mut data.lines,
+            );
+        }
         // The fused path: mass matrix, forcing and the tree-sparse solve in one pass.
-        let data = &*self.data;
-        self.sys
-            .accelerations(q, u, &data.tau, &data.point_forces, &data.tensions, udot);
+        self.sys.accelerations(
+            q,
+            u,
+            &data.tau,
+            &data.point_forces,
+            &data.tensions,
+            &data.lines,
+            udot,
+        );
         if let Some(i) = udot.iter().position(|a| !a.is_finite()) {
             return Err(OdeError::new(format!(
                 "model `{}` at t = {t}: acceleration of `{}` is not finite: the mass matrix is not positive definite there (a singular configuration) or the state is not finite",

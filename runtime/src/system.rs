@@ -21,6 +21,13 @@ pub struct Pose {
     pub origin: Vec3,
 }
 
+/// The line of action of a muscle path segment per unit tension, in Plücker form in the
+/// ground frame: `(w e, p × w e)`, with `e` the unit vector from the segment's first path
+/// point `p` to its last one and `w` 1 while the segment is part of the path (else 0). A
+/// tension `T` pulls the first point's link with the wrench `+T line` (force, and moment about
+/// the ground origin) and the last point's link with `−T line`.
+pub type Line = [f64; 6];
+
 /// Kinetic and potential energy (J). Potential energy is `-m g · r_com`, zero at the origin.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Energy {
@@ -92,9 +99,25 @@ pub trait System: Sync {
     fn muscle_params(&self) -> &'static [MuscleParams] {
         &[]
     }
-    /// Musculotendon length (m) and lengthening speed (m/s) of every muscle.
-    fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
-        let _ = (q, u, length, speed);
+    /// Number of muscle path segments with a line of action: the length of the `lines`
+    /// argument of [`System::muscle_paths`] and [`System::accelerations`]. Generated models
+    /// count the segments that can join two different links (muscle by muscle, then by
+    /// path point); a system whose `accelerations` does not read `lines` may keep 0.
+    fn muscle_segments(&self) -> usize {
+        0
+    }
+    /// Musculotendon length (m) and lengthening speed (m/s) of every muscle, and the line of
+    /// action of every muscle path segment ([`Line`], [`System::muscle_segments`] of them),
+    /// for [`System::accelerations`] at the same `q`.
+    fn muscle_paths(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        length: &mut [f64],
+        speed: &mut [f64],
+        lines: &mut [Line],
+    ) {
+        let _ = (q, u, length, speed, lines);
     }
     /// Moment arms `−∂L/∂q` (m, or dimensionless for prismatic coordinates), row-major
     /// `n_muscles × n_q`: the generalised force of a unit tension along each path, through the
@@ -133,10 +156,17 @@ pub trait System: Sync {
         self.forcing(q, u, tau, point_forces, f);
     }
     /// Accelerations `u' = M⁻¹ F` for the given inputs and muscle tensions, without keeping
-    /// `M` or `F`. Generated models do it in one unrolled pass; this default (for hand-written
-    /// systems) uses [`crate::solve`] with a stack buffer for up to 48 coordinates (and
-    /// allocates beyond). A mass matrix that is not positive definite gives non-finite
-    /// accelerations.
+    /// `M` or `F`: the same as [`System::forcing_with_tensions`] solved with
+    /// [`System::mass_matrix`].
+    ///
+    /// `lines` (length [`System::muscle_segments`]) must be what [`System::muscle_paths`]
+    /// wrote at the same `q`: generated models apply the tensions along them instead of
+    /// recomputing the path geometry, so stale lines give wrong accelerations. Generated models
+    /// do it all in one unrolled pass; this default (for hand-written systems) ignores `lines`,
+    /// uses [`System::forcing_with_tensions`] and [`crate::solve`] with a stack buffer for up to
+    /// 48 coordinates (and allocates beyond). A mass matrix that is not positive definite gives
+    /// non-finite accelerations.
+    #[allow(clippy::too_many_arguments)]
     fn accelerations(
         &self,
         q: &[f64],
@@ -144,8 +174,10 @@ pub trait System: Sync {
         tau: &[f64],
         point_forces: &[Vec3],
         tensions: &[f64],
+        lines: &[Line],
         udot: &mut [f64],
     ) {
+        let _ = lines;
         const STACK: usize = 48;
         let n = self.n_q();
         let mut stack = [0.0; STACK * STACK];
@@ -216,8 +248,8 @@ fn length_mismatch(got: usize, expected: usize) -> ! {
 
 /// Implements [`System`] for a generated model's unit struct `$ty` from the items of its
 /// module: the constants (`COORDINATES`, `COORDINATE_PARENTS`, `BODIES`, `POINTS`,
-/// `FORCE_POINTS`, `TOTAL_MASS`, `N_MUSCLES`, `MUSCLES`, `MUSCLE_PARAMS`, `CONTACT_POINTS`,
-/// `PASSIVE_MOMENTS`) and the fixed-array functions (`mass_matrix`, `forcing`,
+/// `FORCE_POINTS`, `TOTAL_MASS`, `N_MUSCLES`, `MUSCLES`, `MUSCLE_PARAMS`,
+/// `N_MUSCLE_SEGMENTS`, `CONTACT_POINTS`, `PASSIVE_MOMENTS`) and the fixed-array functions (`mass_matrix`, `forcing`,
 /// `accelerations`, `muscle_paths`, `contact_kinematics`, `body_poses`, `point_positions`,
 /// `point_velocities`, `energy`, `center_of_mass`), which the macro names at the call site.
 /// Each method checks the slice lengths once ([`fixed`]) and calls the fixed-array function.
@@ -296,6 +328,7 @@ macro_rules! impl_generated_system {
                 tau: &[f64],
                 point_forces: &[[f64; 3]],
                 tensions: &[f64],
+                lines: &[$crate::system::Line],
                 udot: &mut [f64],
             ) {
                 use $crate::system::{fixed, fixed_mut};
@@ -305,6 +338,7 @@ macro_rules! impl_generated_system {
                     fixed(tau),
                     fixed(point_forces),
                     fixed(tensions),
+                    fixed(lines),
                     fixed_mut(udot),
                 )
             }
@@ -314,9 +348,25 @@ macro_rules! impl_generated_system {
             fn muscle_params(&self) -> &'static [$crate::muscle::MuscleParams] {
                 &MUSCLE_PARAMS
             }
-            fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
+            fn muscle_segments(&self) -> usize {
+                N_MUSCLE_SEGMENTS
+            }
+            fn muscle_paths(
+                &self,
+                q: &[f64],
+                u: &[f64],
+                length: &mut [f64],
+                speed: &mut [f64],
+                lines: &mut [$crate::system::Line],
+            ) {
                 use $crate::system::{fixed, fixed_mut};
-                muscle_paths(fixed(q), fixed(u), fixed_mut(length), fixed_mut(speed))
+                muscle_paths(
+                    fixed(q),
+                    fixed(u),
+                    fixed_mut(length),
+                    fixed_mut(speed),
+                    fixed_mut(lines),
+                )
             }
             fn contact_points(&self) -> &'static [usize] {
                 &CONTACT_POINTS

@@ -183,7 +183,7 @@ fn derivative_matches_an_independent_assembly() {
     // Muscles, from the muscle functions directly.
     let mut length = [0.0; 4];
     let mut speed = [0.0; 4];
-    leg.muscle_paths(&q, &u, &mut length, &mut speed);
+    leg.muscle_paths(&q, &u, &mut length, &mut speed, &mut []);
     let mut tension = [0.0; 4];
     for i in 0..4 {
         let p = &leg.muscle_params()[i];

@@ -1,13 +1,16 @@
 //! Muscle paths of every generated model with muscles: lengths against an independent
 //! computation from the recursive forward kinematics, moment arms (the generalised force of a
 //! unit tension, from the generated forcing) against finite differences of length, lengthening
-//! speeds against moment arms, via points switching exactly at their range limits.
+//! speeds against moment arms, via points switching exactly at their range limits, the
+//! segments' lines of action against the path points, and the accelerations along those lines
+//! against the self-contained forcing.
 
 use integration_tests::{random_state, relative_difference, workspace_root};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use runtime::elements::ForceElements;
 use runtime::rbd::{self, RbdWorkspace};
+use runtime::solve::{ltdl_factor, ltdl_solve};
 use runtime::system::System;
 use runtime::tree::Tree;
 
@@ -85,9 +88,10 @@ fn lengths_equal_the_recursive_forward_kinematics() {
         let mut rng = ChaCha8Rng::seed_from_u64(21);
         let n_m = sys.muscle_names().len();
         let (mut length, mut speed) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
         for _ in 0..50 {
             let (q, u) = random_state(&tree, &mut rng);
-            sys.muscle_paths(&q, &u, &mut length, &mut speed);
+            sys.muscle_paths(&q, &u, &mut length, &mut speed, &mut lines);
             let reference = reference_lengths(&tree, &elements, &mut ws, &q);
             assert!(
                 relative_difference(&length, &reference) < 1e-12,
@@ -106,6 +110,7 @@ fn moment_arms_equal_minus_the_length_derivative() {
         let mut rng = ChaCha8Rng::seed_from_u64(22);
         let mut arms = vec![0.0; n_m * n];
         let (mut lp, mut lm, mut speed) = (vec![0.0; n_m], vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
         let h = 1e-6;
         let mut worst = 0.0f64;
         for _ in 0..30 {
@@ -118,8 +123,8 @@ fn moment_arms_equal_minus_the_length_derivative() {
                 let (mut qp, mut qm) = (q.clone(), q.clone());
                 qp[k] += h;
                 qm[k] -= h;
-                sys.muscle_paths(&qp, &vec![0.0; n], &mut lp, &mut speed);
-                sys.muscle_paths(&qm, &vec![0.0; n], &mut lm, &mut speed);
+                sys.muscle_paths(&qp, &vec![0.0; n], &mut lp, &mut speed, &mut lines);
+                sys.muscle_paths(&qm, &vec![0.0; n], &mut lm, &mut speed, &mut lines);
                 for m in 0..n_m {
                     let fd = -(lp[m] - lm[m]) / (2.0 * h);
                     let d = (fd - arms[m * n + k]).abs();
@@ -147,10 +152,11 @@ fn lengthening_speed_is_the_moment_arms_times_the_speeds() {
         let mut rng = ChaCha8Rng::seed_from_u64(23);
         let mut arms = vec![0.0; n_m * n];
         let (mut length, mut speed) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
         for _ in 0..30 {
             let (q, u) = random_state(&tree, &mut rng);
             sys.moment_arms(&q, &mut arms);
-            sys.muscle_paths(&q, &u, &mut length, &mut speed);
+            sys.muscle_paths(&q, &u, &mut length, &mut speed, &mut lines);
             let expected: Vec<f64> = (0..n_m)
                 .map(|m| -(0..n).map(|k| arms[m * n + k] * u[k]).sum::<f64>())
                 .collect();
@@ -171,6 +177,7 @@ fn via_points_switch_exactly_at_their_range_limits() {
         let n_m = sys.muscle_names().len();
         let mut ws = RbdWorkspace::new(&tree);
         let (mut length, mut speed) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
         for (m, muscle) in elements.muscles.iter().enumerate() {
             for p in &muscle.points {
                 let Some(range) = p.active_when else { continue };
@@ -179,7 +186,7 @@ fn via_points_switch_exactly_at_their_range_limits() {
                     // At the limit the point is active; a hair beyond, it is not.
                     q[range.coordinate] = limit;
                     assert!(range.contains(&q));
-                    sys.muscle_paths(&q, &vec![0.0; n], &mut length, &mut speed);
+                    sys.muscle_paths(&q, &vec![0.0; n], &mut length, &mut speed, &mut lines);
                     let inside = length[m];
                     assert!(
                         (inside - reference_lengths(&tree, &elements, &mut ws, &q)[m]).abs()
@@ -187,7 +194,7 @@ fn via_points_switch_exactly_at_their_range_limits() {
                     );
                     q[range.coordinate] = limit + outward * 1e-12;
                     assert!(!range.contains(&q));
-                    sys.muscle_paths(&q, &vec![0.0; n], &mut length, &mut speed);
+                    sys.muscle_paths(&q, &vec![0.0; n], &mut length, &mut speed, &mut lines);
                     let outside = length[m];
                     assert!(
                         (outside - reference_lengths(&tree, &elements, &mut ws, &q)[m]).abs()
@@ -201,4 +208,141 @@ fn via_points_switch_exactly_at_their_range_limits() {
         }
     }
     assert!(checked > 0, "no conditional via point in any model");
+}
+
+/// The possible path segments of `elements` in the generated models' order (muscle by muscle,
+/// then by first and last point): points `i < j` of one muscle on two different links with only
+/// conditional via points between them. (muscle, i, j).
+fn possible_segments(elements: &ForceElements) -> Vec<(usize, usize, usize)> {
+    let mut out = Vec::new();
+    for (m, muscle) in elements.muscles.iter().enumerate() {
+        let points = &muscle.points;
+        for i in 0..points.len() {
+            for j in i + 1..points.len() {
+                let between_conditional = points[i + 1..j].iter().all(|p| p.active_when.is_some());
+                if between_conditional && points[i].link != points[j].link {
+                    out.push((m, i, j));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[test]
+fn lines_are_the_unit_directions_of_the_active_segments_and_their_moments() {
+    let mut active_segments = 0;
+    for (sys, tree, elements) in muscle_systems() {
+        let segments = possible_segments(&elements);
+        assert_eq!(sys.muscle_segments(), segments.len(), "{}", sys.name());
+        let n_m = sys.muscle_names().len();
+        let mut ws = RbdWorkspace::new(&tree);
+        let mut rng = ChaCha8Rng::seed_from_u64(24);
+        let (mut length, mut speed) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[f64::NAN; 6]; segments.len()];
+        for _ in 0..30 {
+            let (q, u) = random_state(&tree, &mut rng);
+            sys.muscle_paths(&q, &u, &mut length, &mut speed, &mut lines);
+            rbd::forward_kinematics(&tree, &mut ws, &q);
+            for (s, &(m, i, j)) in segments.iter().enumerate() {
+                let muscle = &elements.muscles[m];
+                let ground = |k: usize| {
+                    let p = &muscle.points[k];
+                    let pose = ws.link_pose(p.link);
+                    [0, 1, 2].map(|r| {
+                        pose.origin[r]
+                            + (0..3)
+                                .map(|c| pose.rotation[r][c] * p.position[c])
+                                .sum::<f64>()
+                    })
+                };
+                // Part of the path: i and j are consecutive active points.
+                let active: Vec<usize> = muscle.active_points(&q).collect();
+                let on_path = active.windows(2).any(|w| w == [i, j]);
+                let line = lines[s];
+                let (force, moment) = ([line[0], line[1], line[2]], [line[3], line[4], line[5]]);
+                if !on_path {
+                    assert_eq!(line, [0.0; 6], "{}: inactive segment {s}", sys.name());
+                    continue;
+                }
+                active_segments += 1;
+                let (pi, pj) = (ground(i), ground(j));
+                let d = [0, 1, 2].map(|c| pj[c] - pi[c]);
+                let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let e = d.map(|c| c / l);
+                let norm = (force[0].powi(2) + force[1].powi(2) + force[2].powi(2)).sqrt();
+                assert!((norm - 1.0).abs() < 1e-12, "{}: |e| = {norm}", sys.name());
+                assert!(relative_difference(&force, &e) < 1e-12, "{}: e", sys.name());
+                let f_dot_m: f64 = (0..3).map(|c| force[c] * moment[c]).sum();
+                assert!(f_dot_m.abs() < 1e-12, "{}: e · (p × e)", sys.name());
+                // The moment about the origin is the same from either end of the segment.
+                for p in [pi, pj] {
+                    assert!(
+                        relative_difference(&moment, &cross(p, e)) < 1e-12,
+                        "{}: segment {s}: moment {moment:?} vs p × e {:?}",
+                        sys.name(),
+                        cross(p, e)
+                    );
+                }
+            }
+        }
+    }
+    assert!(active_segments > 0);
+}
+
+#[test]
+fn accelerations_along_the_lines_equal_the_self_contained_forcing_solved() {
+    for (sys, tree, _) in muscle_systems() {
+        let n = sys.n_q();
+        let n_m = sys.muscle_names().len();
+        let n_force = sys.force_points().len();
+        let parents = sys.coordinate_parents();
+        let mut rng = ChaCha8Rng::seed_from_u64(25);
+        let (mut length, mut speed) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+        let no_lines = vec![[0.0; 6]; sys.muscle_segments()];
+        let no_tensions = vec![0.0; n_m];
+        let mut m = vec![0.0; n * n];
+        let (mut udot, mut reference, mut unloaded) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut worst = 0.0f64;
+        for trial in 0..50 {
+            let (q, u) = random_state(&tree, &mut rng);
+            let tau: Vec<f64> = (0..n).map(|_| rng.gen_range(-10.0..10.0)).collect();
+            let forces: Vec<[f64; 3]> = (0..n_force)
+                .map(|_| [0, 1, 2].map(|_| rng.gen_range(-100.0..100.0)))
+                .collect();
+            let tensions: Vec<f64> = (0..n_m)
+                .map(|i| {
+                    if (i + trial) % 7 == 0 {
+                        0.0
+                    } else {
+                        rng.gen_range(0.0..2000.0)
+                    }
+                })
+                .collect();
+            sys.muscle_paths(&q, &u, &mut length, &mut speed, &mut lines);
+            sys.accelerations(&q, &u, &tau, &forces, &tensions, &lines, &mut udot);
+            sys.mass_matrix(&q, &mut m);
+            sys.forcing_with_tensions(&q, &u, &tau, &forces, &tensions, &mut reference);
+            ltdl_factor(&mut m, n, parents).unwrap();
+            ltdl_solve(&m, n, parents, &mut reference);
+            let d = relative_difference(&udot, &reference);
+            worst = worst.max(d);
+            assert!(d <= 1e-10, "{}: accelerations differ by {d:e}", sys.name());
+
+            // The tensions act through the lines alone: without lines, no muscle force.
+            sys.accelerations(&q, &u, &tau, &forces, &tensions, &no_lines, &mut udot);
+            sys.accelerations(&q, &u, &tau, &forces, &no_tensions, &lines, &mut unloaded);
+            assert!(relative_difference(&udot, &unloaded) <= 1e-12);
+        }
+        eprintln!("{:<12} worst relative difference {worst:e}", sys.name());
+    }
 }

@@ -86,7 +86,8 @@ fn derivative_matches_an_assembly_from_moment_arms() {
     let m_count = 90;
     let mut length = vec![0.0; m_count];
     let mut speed = vec![0.0; m_count];
-    sys.muscle_paths(&q, &u, &mut length, &mut speed);
+    let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+    sys.muscle_paths(&q, &u, &mut length, &mut speed, &mut lines);
     let mut tension = vec![0.0; m_count];
     for i in 0..m_count {
         let c = contraction(

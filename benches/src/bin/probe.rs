@@ -88,6 +88,7 @@ fn time(sys: &dyn runtime::system::System) {
                 &d.tau,
                 &d.point_forces,
                 &d.tensions,
+                &d.lines,
                 &mut d.udot,
             );
             if !d.udot[0].is_finite() {

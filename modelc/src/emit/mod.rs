@@ -70,6 +70,7 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         .muscle_length
         .iter()
         .chain(&eqs.muscle_speed)
+        .chain(eqs.muscle_segments.iter().flat_map(|s| &s.line))
         .copied()
         .collect();
     let muscle_paths = section("muscle_paths", &path_roots);
@@ -140,6 +141,11 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let (n_muscles_lit, n_contacts_lit, n_passive_lit) =
         (int(n_muscles), int(n_contacts), int(n_passive));
     let muscle_names = eqs.elements.muscles.iter().map(|m| m.name.as_str());
+    let n_segments_lit = int(eqs.muscle_segments.len());
+    let segments = eqs.muscle_segments.iter().map(|s| {
+        let (m, i, j) = (int(s.muscle), int(s.points.0), int(s.points.1));
+        quote!((#m, #i, #j))
+    });
     let muscle_params = eqs.elements.muscles.iter().map(|m| {
         let p = &m.params;
         let (fmax, l_ce_opt, l_slack) = (float(p.fmax), float(p.l_ce_opt), float(p.l_slack));
@@ -187,12 +193,17 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         let StraightLine {
             statements, roots, ..
         } = &muscle_paths;
-        let (lengths, speeds) = roots.split_at(n_muscles);
+        let (lengths, rest) = roots.split_at(n_muscles);
+        let (speeds, lines) = rest.split_at(n_muscles);
         let writes = (0..n_muscles).map(|m| {
             let (l, s, i) = (&lengths[m], &speeds[m], int(m));
             quote!(length[#i] = #l; speed[#i] = #s;)
         });
-        quote!(#(#statements)* #(#writes)*)
+        let line_writes = lines.chunks(6).enumerate().map(|(s, line)| {
+            let s = int(s);
+            quote!(lines[#s] = [#(#line),*];)
+        });
+        quote!(#(#statements)* #(#writes)* #(#line_writes)*)
     };
     let contacts_body = {
         let StraightLine {
@@ -245,6 +256,12 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         pub const MUSCLES: [&str; N_MUSCLES] = [#(#muscle_names),*];
         /// Muscle parameters (appendix F units converted to SI: pennation in rad).
         pub const MUSCLE_PARAMS: [MuscleParams; N_MUSCLES] = [#(#muscle_params),*];
+        /// Number of muscle path segments that can join two different links.
+        pub const N_MUSCLE_SEGMENTS: usize = #n_segments_lit;
+        /// The muscle path segments, in the order of the `lines` of [`muscle_paths`] and
+        /// [`accelerations`]: (muscle, first path point, last path point), the points
+        /// indexing the muscle's path points.
+        pub const MUSCLE_SEGMENTS: [(usize, usize, usize); N_MUSCLE_SEGMENTS] = [#(#segments),*];
         /// Number of ground-contact points.
         pub const N_CONTACTS: usize = #n_contacts_lit;
         /// Contact points, as indices into the `point_forces` argument of [`forcing`].
@@ -273,25 +290,32 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         }
 
         /// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
-        /// and the tree-sparse `LᵀDL` solve, unrolled. A mass matrix that is not positive
-        /// definite (a singular configuration) shows as non-finite accelerations.
+        /// and the tree-sparse `LᵀDL` solve, unrolled. The tensions act along `lines`, the
+        /// segments' lines of action that [`muscle_paths`] returned at the same `q` (the path
+        /// geometry is not recomputed). A mass matrix that is not positive definite (a
+        /// singular configuration) shows as non-finite accelerations.
         pub fn accelerations(
             q: &[f64; N_Q],
             u: &[f64; N_Q],
             tau: &[f64; N_Q],
             point_forces: &[[f64; 3]; N_FORCE_POINTS],
             tensions: &[f64; N_MUSCLES],
+            lines: &[[f64; 6]; N_MUSCLE_SEGMENTS],
             udot: &mut [f64; N_Q],
         ) {
             #accelerations_body
         }
 
-        /// Musculotendon length and lengthening speed of every muscle.
+        /// Musculotendon length and lengthening speed of every muscle, and the line of
+        /// action per unit tension of every segment of [`MUSCLE_SEGMENTS`], ground frame:
+        /// `(w e, p × w e)` with `e` the unit vector from the first point `p` to the last and
+        /// `w` 1 while the segment is part of the path, else 0.
         pub fn muscle_paths(
             q: &[f64; N_Q],
             u: &[f64; N_Q],
             length: &mut [f64; N_MUSCLES],
             speed: &mut [f64; N_MUSCLES],
+            lines: &mut [[f64; 6]; N_MUSCLE_SEGMENTS],
         ) {
             #paths_body
         }
@@ -465,6 +489,18 @@ impl InputNames {
             let name = sanitize(&eqs.elements.muscles[m].name);
             let m_lit = int(m);
             set(t, quote!(tensions[#m_lit]), format!("tension_{name}"));
+        }
+        let components = ["fx", "fy", "fz", "mx", "my", "mz"];
+        for (s, line) in eqs.inputs.lines.iter().enumerate() {
+            let s_lit = int(s);
+            for (c, component) in components.iter().enumerate() {
+                let c_lit = int(c);
+                set(
+                    line[c],
+                    quote!(lines[#s_lit][#c_lit]),
+                    format!("line{s}_{component}"),
+                );
+            }
         }
         InputNames { vars }
     }

@@ -14,7 +14,7 @@
 //!   inertia `J` about the link origin, accumulated from the leaves. The momentum is carried
 //!   to each ancestor's frame like a wrench.
 
-use super::{AppliedForce, GroupTerms, Inputs, LinkKinematics};
+use super::{AppliedForce, AppliedWrench, GroupTerms, Inputs, LinkKinematics};
 use crate::expr::{Graph, Id, Mat3, Vec3};
 use runtime::tree::{LinkJoint, Tree};
 
@@ -38,7 +38,8 @@ struct Wrench {
     force: Vec3,
 }
 
-/// Mass matrix (row-major) and forcing.
+/// Mass matrix (row-major) and forcing, with the point forces `applied` and the ground-frame
+/// link wrenches `wrenches`.
 pub fn equations(
     g: &mut Graph,
     tree: &Tree,
@@ -46,6 +47,7 @@ pub fn equations(
     links: &[LinkKinematics],
     terms: &[GroupTerms],
     applied: &[AppliedForce],
+    wrenches: &[AppliedWrench],
 ) -> (Vec<Id>, Vec<Id>) {
     let n = inputs.q.len();
     let n_links = tree.links.len();
@@ -93,9 +95,13 @@ pub fn equations(
         };
     }
     // Applied point forces. Those with a known ground position are summed per link in the
-    // ground frame (force and moment about the ground origin), then brought into the link
-    // frame once; the others are brought into the link frame one by one.
+    // ground frame (force and moment about the ground origin) with the applied wrenches, then
+    // brought into the link frame once; the others are brought into the link frame one by one.
     let mut ground_sums: Vec<Option<(Vec3, Vec3)>> = vec![None; n_links];
+    for w in wrenches {
+        let (f_sum, m_sum) = ground_sums[w.link].unwrap_or((zero3, zero3));
+        ground_sums[w.link] = Some((g.vec_add(f_sum, w.force), g.vec_add(m_sum, w.moment)));
+    }
     for a in applied {
         if let Some(p) = a.ground_position {
             let (f_sum, m_sum) = ground_sums[a.link].unwrap_or((zero3, zero3));

@@ -21,6 +21,12 @@
 //! 4. Generalised active forces: gravity `Σ_b ∂v_b/∂u_k · m_b g`, the generalised force `τ_k`
 //!    of each coordinate, and every applied point force `Σ_p ∂v_p/∂u_k · f_p`.
 //!    `F_k = F_k(active) + F*_k(u' = 0)`.
+//! 5. Muscles ([`paths`]): path lengths and speeds, and the tensions' pull. The forcing pulls
+//!    the path points with forces computed from the path geometry (self-contained, for
+//!    analysis); the accelerations take each path segment's line of action per unit tension
+//!    as an input ([`Inputs::lines`], which the generated `muscle_paths` computes with the
+//!    lengths) and apply the tensions as ground-frame wrenches summed per link
+//!    ([`AppliedWrench`]), so the hot path does not compute the path geometry twice.
 //!
 //! Steps 3 and 4 have two evaluations ([`Formulation`]): literally, body by body with the
 //! partial velocities obtained by symbolic differentiation ([`per_body`]), or grouped by
@@ -40,6 +46,7 @@ use runtime::tree::Tree;
 
 pub use groups::rigid_groups;
 pub use kinematics::LinkKinematics;
+pub use paths::Segment;
 
 /// The symbolic inputs of the generated functions.
 #[derive(Clone, Debug)]
@@ -54,6 +61,10 @@ pub struct Inputs {
     pub point_forces: Vec<Vec3>,
     /// Muscle tensions (N), one per muscle.
     pub tensions: Vec<Id>,
+    /// Line of action per unit tension of each muscle path segment of
+    /// [`Equations::muscle_segments`], ground frame, Plücker `(force, moment about the
+    /// origin)`. Inputs of [`Equations::forcing_from_lines`] (so of `accelerations`) only.
+    pub lines: Vec<[Id; 6]>,
 }
 
 /// A force applied at a point fixed in a link: a generalised active force source.
@@ -68,6 +79,14 @@ pub struct AppliedForce {
     /// the composite evaluation then sums such forces per link in the ground frame and turns
     /// each link's sum into its frame once, instead of once per point.
     pub ground_position: Option<Vec3>,
+}
+
+/// A wrench applied to a link: force and moment about the ground origin, both ground frame.
+#[derive(Clone, Copy, Debug)]
+pub struct AppliedWrench {
+    pub link: usize,
+    pub force: Vec3,
+    pub moment: Vec3,
 }
 
 /// Mass properties of a rigid group, in the frame of its moving link.
@@ -127,9 +146,14 @@ pub struct Equations {
     pub groups: Vec<Group>,
     /// Mass matrix `M`, row-major `n_q × n_q`, symmetric.
     pub mass_matrix: Vec<Id>,
-    /// Forcing `F` of `M u' = F`.
+    /// Forcing `F` of `M u' = F`, self-contained: the muscles pull along the path geometry
+    /// computed from `q`.
     pub forcing: Vec<Id>,
-    /// Accelerations `u' = M⁻¹ F`, by the tree-sparse factorisation.
+    /// The same forcing with the muscles' pull from the line inputs [`Inputs::lines`]
+    /// (equal to [`Equations::forcing`] when the lines are the segments' `line`s).
+    pub forcing_from_lines: Vec<Id>,
+    /// Accelerations `u' = M⁻¹ F`, by the tree-sparse factorisation of
+    /// [`Equations::forcing_from_lines`].
     pub accelerations: Vec<Id>,
     /// Nearest ancestor coordinate of each coordinate (Featherstone's λ).
     pub coordinate_parents: Vec<Option<usize>>,
@@ -153,6 +177,9 @@ pub struct Equations {
     pub muscle_length: Vec<Id>,
     /// Lengthening speed of every muscle.
     pub muscle_speed: Vec<Id>,
+    /// The muscle path segments that can join two different links, with their lines of
+    /// action from the path geometry; one per line input.
+    pub muscle_segments: Vec<Segment>,
     /// Ground-frame position of every contact point.
     pub contact_position: Vec<Vec3>,
     /// Ground-frame velocity of every contact point.
@@ -182,12 +209,13 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
     let tensions: Vec<Id> = (0..elements.muscles.len())
         .map(|m| g.var(format!("tension{m}")))
         .collect();
-    let inputs = Inputs {
+    let mut inputs = Inputs {
         q,
         u,
         tau,
         point_forces,
         tensions,
+        lines: Vec::new(),
     };
 
     let links = kinematics::links(&mut g, tree, &inputs);
@@ -209,17 +237,37 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
             ground_position: None,
         })
         .collect();
+    let n_point_forces = applied.len();
     let muscles = paths::muscles(&mut g, elements, &links, &inputs);
     applied.extend(muscles.applied.iter().copied());
+    inputs.lines = (0..muscles.segments.len())
+        .map(|s| [0, 1, 2, 3, 4, 5].map(|c| g.var(format!("line{s}_{c}"))))
+        .collect();
+    let wrenches = muscle_wrenches(&mut g, tree.links.len(), &muscles.segments, &inputs);
 
-    let (mass_matrix, forcing) = match formulation {
-        Formulation::PerBody => per_body::equations(&mut g, &inputs, &links, &terms, &applied),
-        Formulation::Composite => {
-            composite::equations(&mut g, tree, &inputs, &links, &terms, &applied)
-        }
+    let equations =
+        |g: &mut Graph, applied: &[AppliedForce], wrenches: &[AppliedWrench]| match formulation {
+            Formulation::PerBody => {
+                per_body::equations(g, &inputs, &links, &terms, applied, wrenches)
+            }
+            Formulation::Composite => {
+                composite::equations(g, tree, &inputs, &links, &terms, applied, wrenches)
+            }
+        };
+    let (mass_matrix, forcing) = equations(&mut g, &applied, &[]);
+    // Without segments between links the muscles exert no generalised force either way.
+    let forcing_from_lines = if wrenches.is_empty() {
+        forcing.clone()
+    } else {
+        equations(&mut g, &applied[..n_point_forces], &wrenches).1
     };
     let coordinate_parents = coordinate_parents(tree);
-    let accelerations = solve::accelerations(&mut g, &mass_matrix, &forcing, &coordinate_parents);
+    let accelerations = solve::accelerations(
+        &mut g,
+        &mass_matrix,
+        &forcing_from_lines,
+        &coordinate_parents,
+    );
     let u_vars: Vec<crate::expr::Var> = inputs.u.iter().filter_map(|&id| g.as_var(id)).collect();
     let mut moment_arms = Vec::with_capacity(muscles.speed.len() * n);
     for &speed in &muscles.speed {
@@ -286,6 +334,7 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
         groups,
         mass_matrix,
         forcing,
+        forcing_from_lines,
         accelerations,
         coordinate_parents,
         body_rotation,
@@ -299,9 +348,45 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
         elements: elements.clone(),
         muscle_length: muscles.length,
         muscle_speed: muscles.speed,
+        muscle_segments: muscles.segments,
         contact_position,
         contact_velocity,
     }
+}
+
+/// The tensions' pull through the line inputs: per link, the ground-frame wrench
+/// `Σ ± T line` of the segments that end on it (`+` at the segment's first point).
+fn muscle_wrenches(
+    g: &mut Graph,
+    n_links: usize,
+    segments: &[Segment],
+    inputs: &Inputs,
+) -> Vec<AppliedWrench> {
+    let zero = g.zero();
+    let mut sums: Vec<Option<[Id; 6]>> = vec![None; n_links];
+    for (segment, line) in segments.iter().zip(&inputs.lines) {
+        let tension = inputs.tensions[segment.muscle];
+        let pull = line.map(|c| g.mul(tension, c));
+        let (a, b) = segment.links;
+        let sum_a = sums[a].get_or_insert([zero; 6]);
+        for (s, p) in sum_a.iter_mut().zip(pull) {
+            *s = g.add(*s, p);
+        }
+        let sum_b = sums[b].get_or_insert([zero; 6]);
+        for (s, p) in sum_b.iter_mut().zip(pull) {
+            *s = g.sub(*s, p);
+        }
+    }
+    sums.iter()
+        .enumerate()
+        .filter_map(|(link, sum)| {
+            sum.map(|w| AppliedWrench {
+                link,
+                force: [w[0], w[1], w[2]],
+                moment: [w[3], w[4], w[5]],
+            })
+        })
+        .collect()
 }
 
 /// The velocity, remainder-acceleration and energy terms of one rigid group.

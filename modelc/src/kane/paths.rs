@@ -9,6 +9,13 @@
 //! `i` to `j`, and a tension `T` pulls point `i` by `T w_ij e_ij` and point `j` by
 //! `−T w_ij e_ij`. Pairs with an unconditional point between them have weight 0 by constant
 //! folding, so only the possible segments are generated.
+//!
+//! Each possible segment on two different links also has a line of action per unit tension,
+//! in Plücker form in the ground frame: `(w e, p_i × w e)` (and `p_j × e = p_i × e`). A tension
+//! `T` pulls link(i) with the wrench `+T line` and link(j) with `−T line` (force, and moment
+//! about the ground origin). The generated `muscle_paths` returns the lines, computed with the
+//! lengths and speeds, and the generated `accelerations` takes them as inputs
+//! ([`super::Inputs::lines`]) instead of recomputing the path geometry.
 
 use super::{AppliedForce, Inputs, LinkKinematics};
 use crate::expr::{Graph, Id, Vec3};
@@ -19,6 +26,21 @@ pub struct MusclePaths {
     pub length: Vec<Id>,
     pub speed: Vec<Id>,
     pub applied: Vec<AppliedForce>,
+    /// The possible segments on two different links, muscle by muscle, then by `(i, j)`.
+    pub segments: Vec<Segment>,
+}
+
+/// A possible path segment between points `i < j` of one muscle on two different links.
+#[derive(Clone, Copy, Debug)]
+pub struct Segment {
+    /// The muscle.
+    pub muscle: usize,
+    /// The segment's first and last path point (indices into the muscle's points).
+    pub points: (usize, usize),
+    /// The links of the two points.
+    pub links: (usize, usize),
+    /// The line of action per unit tension, ground frame: `(w e, p_i × w e)`.
+    pub line: [Id; 6],
 }
 
 /// Ground-frame position and velocity of a point fixed in a link:
@@ -47,6 +69,7 @@ pub fn muscles(
         length: Vec::new(),
         speed: Vec::new(),
         applied: Vec::new(),
+        segments: Vec::new(),
     };
     for (m, muscle) in elements.muscles.iter().enumerate() {
         let tension = inputs.tensions[m];
@@ -101,6 +124,14 @@ pub fn muscles(
                 let pull = g.vec_scale(tw, e);
                 forces[i] = g.vec_add(forces[i], pull);
                 forces[j] = g.vec_sub(forces[j], pull);
+                let we = g.vec_scale(w, e);
+                let moment = g.cross(points[i].0, we);
+                out.segments.push(Segment {
+                    muscle: m,
+                    points: (i, j),
+                    links: (muscle.points[i].link, muscle.points[j].link),
+                    line: [we[0], we[1], we[2], moment[0], moment[1], moment[2]],
+                });
             }
         }
         for ((p, force), (ground, _)) in muscle.points.iter().zip(forces).zip(&points) {

@@ -1,8 +1,9 @@
 //! Kane's sums evaluated literally, body by body, with partial velocities from symbolic
 //! differentiation: `M_kl = Σ_b m_b ∂v_b/∂u_k · ∂v_b/∂u_l + ∂ω_b/∂u_k · I_b ∂ω_b/∂u_l`,
-//! `F_k = τ_k + Σ_b (∂v_b/∂u_k · R_b + ∂ω_b/∂u_k · T_b) + Σ_p ∂v_p/∂u_k · f_p`.
+//! `F_k = τ_k + Σ_b (∂v_b/∂u_k · R_b + ∂ω_b/∂u_k · T_b) + Σ_p ∂v_p/∂u_k · f_p`, plus for each
+//! applied link wrench `∂v_o/∂u_k · f + ∂ω/∂u_k · n_o` (link origin `o`, link frame).
 
-use super::{AppliedForce, GroupTerms, Inputs, LinkKinematics};
+use super::{AppliedForce, AppliedWrench, GroupTerms, Inputs, LinkKinematics};
 use crate::expr::{Graph, Id, Var, Vec3};
 
 /// Mass matrix (row-major) and forcing.
@@ -12,6 +13,7 @@ pub fn equations(
     links: &[LinkKinematics],
     terms: &[GroupTerms],
     applied: &[AppliedForce],
+    wrenches: &[AppliedWrench],
 ) -> (Vec<Id>, Vec<Id>) {
     let n = inputs.q.len();
     let u_vars: Vec<Var> = inputs
@@ -75,6 +77,23 @@ pub fn equations(
             let dv = v_p.map(|x| g.derivative(x, uv));
             let work = g.dot(dv, f_local);
             forcing[c] = g.add(forcing[c], work);
+        }
+    }
+    // Applied wrenches (ground frame, moment about the ground origin): as a force at the link
+    // origin, `n_o = n_0 − o × f`, and a moment, both brought into the link frame.
+    for w in wrenches {
+        let k = &links[w.link];
+        let o_x_f = g.cross(k.origin, w.force);
+        let n_o = g.vec_sub(w.moment, o_x_f);
+        let f_local = g.mat_t_vec(&k.rotation_to_ground, w.force);
+        let n_local = g.mat_t_vec(&k.rotation_to_ground, n_o);
+        for (c, &uv) in u_vars.iter().enumerate() {
+            let dv = k.velocity.map(|x| g.derivative(x, uv));
+            let dw = k.omega.map(|x| g.derivative(x, uv));
+            let force_work = g.dot(dv, f_local);
+            let moment_work = g.dot(dw, n_local);
+            forcing[c] = g.add(forcing[c], force_work);
+            forcing[c] = g.add(forcing[c], moment_work);
         }
     }
     (mass_matrix, forcing)

@@ -121,7 +121,8 @@ pub fn evaluate(
     let mut muscle_lengths = vec![0.0; n_muscles];
     let mut muscle_speeds = vec![0.0; n_muscles];
     let mut moment_arms = vec![0.0; n_muscles * n];
-    sys.muscle_paths(q, u, &mut muscle_lengths, &mut muscle_speeds);
+    let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+    sys.muscle_paths(q, u, &mut muscle_lengths, &mut muscle_speeds, &mut lines);
     sys.moment_arms(q, &mut moment_arms);
     Ok(Evaluation {
         model: sys.name().to_string(),

@@ -125,7 +125,8 @@ pub fn isometric_forces(
 ) -> Result<usize, usize> {
     let zeros = vec![0.0; system.n_q()];
     let mut speeds = vec![0.0; lengths.len()];
-    system.muscle_paths(q, &zeros, lengths, &mut speeds);
+    let mut lines = vec![[0.0; 6]; system.muscle_segments()];
+    system.muscle_paths(q, &zeros, lengths, &mut speeds, &mut lines);
     let mut slack = 0;
     for (m, p) in system.muscle_params().iter().enumerate() {
         let l_mtu = lengths[m];

@@ -4,7 +4,7 @@
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::{Ode, OdeError};
 use crate::muscle::{evaluate, MuscleOutput, MuscleParams, MuscleState};
-use crate::system::System;
+use crate::system::{Line, System};
 use crate::tree::Vec3;
 
 use super::state::StateLayout;
@@ -82,17 +82,19 @@ impl Outputs {
 ///
 /// One evaluation:
 /// 1. `STIM(t)` from the stimulation source;
-/// 2. musculotendon lengths and speeds ([`System::muscle_paths`]);
+/// 2. musculotendon lengths and speeds, and the path segments' lines of action
+///    ([`System::muscle_paths`]);
 /// 3. per muscle, [`evaluate`]: activation rate (5.5), `dL_CE/dt` and tendon force (5.6 to
 ///    5.11); the activation and `L_CE` are used as the integrator gives them (the muscle code
 ///    clamps the active state to `[ACTIVATION_MIN, 1]` where it divides by it);
 /// 4. contact point kinematics, and the Anderson ground reaction force of each contact point
 ///    into its slot of the point forces ([`System::contact_points`]); other force points get
-///    no force (the muscles act through [`System::forcing_with_tensions`]);
+///    no force (the muscles act through their path segments' lines of action, step 6);
 /// 5. passive joint moments ([`System::passive_moments`]), the support and the external
 ///    generalised forces, summed into `tau`;
-/// 6. `u' = M⁻¹ F` with the muscle tensions in `F` ([`System::accelerations`], the generated
-///    models' fused pass of mass matrix, forcing and tree-sparse solve), and `q' = G(q, u)`.
+/// 6. `u' = M⁻¹ F` with the muscle tensions in `F` along the lines of step 2
+///    ([`System::accelerations`], the generated models' fused pass of mass matrix, forcing and
+///    tree-sparse solve), and `q' = G(q, u)`.
 ///
 /// A state with a non-finite component gets an all-NaN derivative rather than an error, so
 /// adaptive integrators see the blow-up as what it is (and retry with smaller steps before
@@ -113,6 +115,8 @@ pub struct MusculoskeletalOde<'a> {
     pub external_tau: Vec<f64>,
     outputs: Outputs,
     point_forces: Vec<Vec3>,
+    /// The muscle path segments' lines of action, from `muscle_paths` to `accelerations`.
+    lines: Vec<Line>,
     qdot: Vec<f64>,
     scratch: Vec<f64>,
 }
@@ -139,6 +143,7 @@ impl<'a> MusculoskeletalOde<'a> {
             external_tau: vec![0.0; n],
             outputs: Outputs::new(sys, layout),
             point_forces: vec![[0.0; 3]; sys.force_points().len()],
+            lines: vec![[0.0; 6]; sys.muscle_segments()],
             qdot: vec![0.0; n],
             scratch: vec![0.0; layout.dim()],
         }
@@ -183,7 +188,13 @@ impl<'a> MusculoskeletalOde<'a> {
 
         // 1-3: stimulation, paths, muscles.
         self.stimulation.fill(t, &mut out.stim);
-        sys.muscle_paths(state.q, state.u, &mut out.mtu_length, &mut out.mtu_speed);
+        sys.muscle_paths(
+            state.q,
+            state.u,
+            &mut out.mtu_length,
+            &mut out.mtu_speed,
+            &mut self.lines,
+        );
         let (dq_du, rest) = dxdt.split_at_mut(2 * n);
         let (d_activation, d_l_ce) = rest.split_at_mut(layout.n_muscle);
         for i in 0..layout.n_muscle {
@@ -242,6 +253,7 @@ impl<'a> MusculoskeletalOde<'a> {
             &out.tau,
             &self.point_forces,
             &out.tensions,
+            &self.lines,
             &mut out.udot,
         );
         sys.coordinate_rates(state.q, state.u, &mut self.qdot);

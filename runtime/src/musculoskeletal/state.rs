@@ -225,7 +225,8 @@ pub fn initial_state(
     let mut x = vec![0.0; layout.dim()];
     let mut length = vec![0.0; layout.n_muscle];
     let mut speed = vec![0.0; layout.n_muscle];
-    sys.muscle_paths(q, u, &mut length, &mut speed);
+    let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+    sys.muscle_paths(q, u, &mut length, &mut speed, &mut lines);
     let params = sys.muscle_params();
     let mut slack = Vec::new();
     let parts = layout.split_mut(&mut x);

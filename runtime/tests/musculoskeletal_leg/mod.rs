@@ -11,7 +11,7 @@ use std::sync::Mutex;
 use runtime::muscle::MuscleParams;
 use runtime::passive::{appendix_c, PassiveMoment};
 use runtime::rbd::{self, RbdWorkspace};
-use runtime::system::{Energy, Pose, System};
+use runtime::system::{Energy, Line, Pose, System};
 use runtime::tree::{Link, LinkJoint, Tree, TreeBody, TreePoint, Vec3, IDENTITY};
 
 /// Most points the fixture has (stack buffers).
@@ -337,7 +337,15 @@ impl System for Leg {
     fn muscle_params(&self) -> &'static [MuscleParams] {
         self.params
     }
-    fn muscle_paths(&self, q: &[f64], u: &[f64], length: &mut [f64], speed: &mut [f64]) {
+    /// Lengths and speeds only: `accelerations` does not read lines (no segments).
+    fn muscle_paths(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        length: &mut [f64],
+        speed: &mut [f64],
+        _lines: &mut [Line],
+    ) {
         self.paths_at(q, u, length, speed);
     }
     /// `−∂L/∂q` as the generalised force of a unit tension (the principle of virtual work).
@@ -406,6 +414,7 @@ impl System for Leg {
         tau: &[f64],
         point_forces: &[Vec3],
         tensions: &[f64],
+        _lines: &[Line],
         udot: &mut [f64],
     ) {
         let n = COORDINATES.len();
