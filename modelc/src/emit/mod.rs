@@ -189,21 +189,25 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             damping: #damping,
         }))
     });
+    // Each output is written as soon as it is computed: the 6 numbers of each of the ~100
+    // lines would otherwise stay live to the end of the function.
     let paths_body = {
-        let StraightLine {
-            statements, roots, ..
-        } = &muscle_paths;
-        let (lengths, rest) = roots.split_at(n_muscles);
-        let (speeds, lines) = rest.split_at(n_muscles);
-        let writes = (0..n_muscles).map(|m| {
-            let (l, s, i) = (&lengths[m], &speeds[m], int(m));
-            quote!(length[#i] = #l; speed[#i] = #s;)
-        });
-        let line_writes = lines.chunks(6).enumerate().map(|(s, line)| {
+        let StraightLine { roots, ready, .. } = &muscle_paths;
+        let mut writes = Vec::with_capacity(2 * n_muscles + eqs.muscle_segments.len());
+        for m in 0..n_muscles {
+            let (l, s, i) = (&roots[m], &roots[n_muscles + m], int(m));
+            writes.push((ready[m], quote!(length[#i] = #l;)));
+            writes.push((ready[n_muscles + m], quote!(speed[#i] = #s;)));
+        }
+        let first_line = 2 * n_muscles;
+        for s in 0..eqs.muscle_segments.len() {
+            let range = first_line + 6 * s..first_line + 6 * s + 6;
+            let line = &roots[range.clone()];
+            let at = ready[range].iter().copied().max().unwrap_or(0);
             let s = int(s);
-            quote!(lines[#s] = [#(#line),*];)
-        });
-        quote!(#(#statements)* #(#writes)* #(#line_writes)*)
+            writes.push((at, quote!(lines[#s] = [#(#line),*];)));
+        }
+        muscle_paths.interleaved(writes)
     };
     let contacts_body = {
         let StraightLine {

@@ -16,8 +16,30 @@ pub trait Bindings {
 pub struct StraightLine {
     pub statements: Vec<TokenStream>,
     pub roots: Vec<TokenStream>,
+    /// For each root, the number of statements before its value is available.
+    pub ready: Vec<usize>,
     /// Number of arithmetic `let`s.
     pub operations: usize,
+}
+
+impl StraightLine {
+    /// The statements with each of `writes` (`(statement count, tokens)`, e.g. from
+    /// [`StraightLine::ready`]) placed as soon as that many statements have run, in the given
+    /// order for equal counts. Writing outputs as soon as they are computed keeps them from
+    /// living in registers (or spilled to the stack) until the end of a long function.
+    pub fn interleaved(&self, mut writes: Vec<(usize, TokenStream)>) -> TokenStream {
+        writes.sort_by_key(|w| w.0);
+        let mut out = Vec::with_capacity(self.statements.len() + writes.len());
+        let mut pending = writes.into_iter().peekable();
+        for (i, statement) in self.statements.iter().enumerate() {
+            while let Some(w) = pending.next_if(|w| w.0 <= i) {
+                out.push(w.1);
+            }
+            out.push(statement.clone());
+        }
+        out.extend(pending.map(|w| w.1));
+        quote!(#(#out)*)
+    }
 }
 
 /// An operation with its operands after emission-level rewriting (`a + (-b)` is `a - b`).
@@ -89,6 +111,7 @@ pub fn straight_line(graph: &Graph, roots: &[Id], bindings: &dyn Bindings) -> St
         }
     }
     let mut names: Vec<Option<TokenStream>> = vec![None; n];
+    let mut ready = vec![0usize; n];
     let mut statements = Vec::new();
     let mut operations = 0;
     let mut counter = 0usize;
@@ -107,6 +130,7 @@ pub fn straight_line(graph: &Graph, roots: &[Id], bindings: &dyn Bindings) -> St
                 let read = bindings.read(v);
                 statements.push(quote!(let #local = #read;));
                 names[i] = Some(quote!(#local));
+                ready[i] = statements.len();
                 continue;
             }
             _ => {}
@@ -170,8 +194,10 @@ pub fn straight_line(graph: &Graph, roots: &[Id], bindings: &dyn Bindings) -> St
         };
         statements.push(quote!(let #name = #value;));
         names[i] = Some(quote!(#name));
+        ready[i] = statements.len();
         operations += 1;
     }
+    let ready = roots.iter().map(|r| ready[r.index()]).collect();
     let roots = roots
         .iter()
         .map(|r| names[r.index()].clone().unwrap_or_default())
@@ -179,6 +205,7 @@ pub fn straight_line(graph: &Graph, roots: &[Id], bindings: &dyn Bindings) -> St
     StraightLine {
         statements,
         roots,
+        ready,
         operations,
     }
 }

@@ -355,7 +355,9 @@ pub fn derive_model(tree: &Tree, elements: &ForceElements, formulation: Formulat
 }
 
 /// The tensions' pull through the line inputs: per link, the ground-frame wrench
-/// `Σ ± T line` of the segments that end on it (`+` at the segment's first point).
+/// `Σ ± T line` of the segments that end on it (`+` at the segment's first point). The pulls
+/// of the segments joining the same two links are summed first, so that each such sum is added
+/// to one link and subtracted from the other once.
 fn muscle_wrenches(
     g: &mut Graph,
     n_links: usize,
@@ -363,11 +365,25 @@ fn muscle_wrenches(
     inputs: &Inputs,
 ) -> Vec<AppliedWrench> {
     let zero = g.zero();
-    let mut sums: Vec<Option<[Id; 6]>> = vec![None; n_links];
+    // Per pair of links (first link, last link), in order of first appearance.
+    let mut pairs: Vec<((usize, usize), [Id; 6])> = Vec::new();
     for (segment, line) in segments.iter().zip(&inputs.lines) {
         let tension = inputs.tensions[segment.muscle];
         let pull = line.map(|c| g.mul(tension, c));
-        let (a, b) = segment.links;
+        let slot = match pairs.iter().position(|(links, _)| *links == segment.links) {
+            Some(slot) => slot,
+            None => {
+                pairs.push((segment.links, [zero; 6]));
+                pairs.len() - 1
+            }
+        };
+        let sum = &mut pairs[slot].1;
+        for (s, p) in sum.iter_mut().zip(pull) {
+            *s = g.add(*s, p);
+        }
+    }
+    let mut sums: Vec<Option<[Id; 6]>> = vec![None; n_links];
+    for ((a, b), pull) in pairs {
         let sum_a = sums[a].get_or_insert([zero; 6]);
         for (s, p) in sum_a.iter_mut().zip(pull) {
             *s = g.add(*s, p);

@@ -113,7 +113,10 @@ pub fn muscles(
                 let d = g.vec_sub(points[j].0, points[i].0);
                 let dd = g.dot(d, d);
                 let l = g.sqrt(dd);
-                let e = d.map(|c| g.div(c, l));
+                // One division, not three.
+                let one = g.one();
+                let inv_l = g.div(one, l);
+                let e = d.map(|c| g.mul(c, inv_l));
                 let wl = g.mul(w, l);
                 length = g.add(length, wl);
                 let dv = g.vec_sub(points[j].1, points[i].1);
