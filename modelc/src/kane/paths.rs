@@ -16,6 +16,12 @@
 //! about the ground origin). The generated `muscle_paths` returns the lines, computed with the
 //! lengths and speeds, and the generated `accelerations` takes them as inputs
 //! ([`super::Inputs::lines`]) instead of recomputing the path geometry.
+//!
+//! The lines also give the speeds: with each link's ground-frame twist `(ω, v_0)` (`v_0` the
+//! velocity of the link's point at the ground origin), a point's velocity is
+//! `v = v_0 + ω × p`, so `e · v = e · v_0 + ω · (p × e)`, the same for every point of the
+//! segment's line: `w e · (v_j − v_i) = line · (twist_j − twist_i)`. One twist per link
+//! replaces a velocity per path point.
 
 use super::{AppliedForce, Inputs, LinkKinematics};
 use crate::expr::{Graph, Id, Vec3};
@@ -58,6 +64,23 @@ pub fn point_motion(g: &mut Graph, link: &LinkKinematics, position: [f64; 3]) ->
     (p, v)
 }
 
+/// Ground-frame position of a point fixed in a link: `p = o + R r`.
+fn point_position(g: &mut Graph, link: &LinkKinematics, position: [f64; 3]) -> Vec3 {
+    let r = g.vec3_const(position);
+    let rr = g.mat_vec(&link.rotation_to_ground, r);
+    g.vec_add(link.origin, rr)
+}
+
+/// A link's twist in the ground frame: angular velocity `R ω` and the velocity
+/// `v_0 = R v_o + o × R ω` of its point at the ground origin. Hash-consing makes it one
+/// computation per link however many segments use it.
+fn ground_twist(g: &mut Graph, link: &LinkKinematics) -> (Vec3, Vec3) {
+    let omega = g.mat_vec(&link.rotation_to_ground, link.omega);
+    let v_origin = g.mat_vec(&link.rotation_to_ground, link.velocity);
+    let o_x_w = g.cross(link.origin, omega);
+    (omega, g.vec_add(v_origin, o_x_w))
+}
+
 /// Kinematics of every muscle path of `elements`.
 pub fn muscles(
     g: &mut Graph,
@@ -73,10 +96,10 @@ pub fn muscles(
     };
     for (m, muscle) in elements.muscles.iter().enumerate() {
         let tension = inputs.tensions[m];
-        let points: Vec<(Vec3, Vec3)> = muscle
+        let points: Vec<Vec3> = muscle
             .points
             .iter()
-            .map(|p| point_motion(g, &links[p.link], p.position))
+            .map(|p| point_position(g, &links[p.link], p.position))
             .collect();
         let activity: Vec<Id> = muscle
             .points
@@ -110,7 +133,7 @@ pub fn muscles(
                     length = g.add(length, wl);
                     continue;
                 }
-                let d = g.vec_sub(points[j].0, points[i].0);
+                let d = g.vec_sub(points[j], points[i]);
                 let dd = g.dot(d, d);
                 let l = g.sqrt(dd);
                 // One division, not three.
@@ -119,16 +142,21 @@ pub fn muscles(
                 let e = d.map(|c| g.mul(c, inv_l));
                 let wl = g.mul(w, l);
                 length = g.add(length, wl);
-                let dv = g.vec_sub(points[j].1, points[i].1);
-                let rate = g.dot(e, dv);
-                let wrate = g.mul(w, rate);
-                speed = g.add(speed, wrate);
                 let tw = g.mul(tension, w);
                 let pull = g.vec_scale(tw, e);
                 forces[i] = g.vec_add(forces[i], pull);
                 forces[j] = g.vec_sub(forces[j], pull);
                 let we = g.vec_scale(w, e);
-                let moment = g.cross(points[i].0, we);
+                let moment = g.cross(points[i], we);
+                // w e · (v_j − v_i) = line · (twist_j − twist_i).
+                let (omega_i, v0_i) = ground_twist(g, &links[muscle.points[i].link]);
+                let (omega_j, v0_j) = ground_twist(g, &links[muscle.points[j].link]);
+                let d_omega = g.vec_sub(omega_j, omega_i);
+                let d_v0 = g.vec_sub(v0_j, v0_i);
+                let translation = g.dot(we, d_v0);
+                let rotation = g.dot(moment, d_omega);
+                let rate = g.add(translation, rotation);
+                speed = g.add(speed, rate);
                 out.segments.push(Segment {
                     muscle: m,
                     points: (i, j),
@@ -137,7 +165,7 @@ pub fn muscles(
                 });
             }
         }
-        for ((p, force), (ground, _)) in muscle.points.iter().zip(forces).zip(&points) {
+        for ((p, force), ground) in muscle.points.iter().zip(forces).zip(&points) {
             out.applied.push(AppliedForce {
                 link: p.link,
                 position: p.position,
