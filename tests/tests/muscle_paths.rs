@@ -346,3 +346,35 @@ fn accelerations_along_the_lines_equal_the_self_contained_forcing_solved() {
         eprintln!("{:<12} worst relative difference {worst:e}", sys.name());
     }
 }
+
+#[test]
+fn the_passive_ode_applies_its_tensions_along_the_lines_at_each_state() {
+    use runtime::dynamics::{Data, PassiveOde};
+    use runtime::integrate::Ode;
+    for (sys, tree, _) in muscle_systems() {
+        let n = sys.n_q();
+        let parents = sys.coordinate_parents();
+        let mut rng = ChaCha8Rng::seed_from_u64(26);
+        let mut data = Data::new(sys);
+        for t in data.tensions.iter_mut() {
+            *t = rng.gen_range(0.0..1000.0);
+        }
+        let tensions = data.tensions.clone();
+        let (tau, forces) = (data.tau.clone(), data.point_forces.clone());
+        let mut ode = PassiveOde::new(sys, &mut data);
+        let mut m = vec![0.0; n * n];
+        let mut reference = vec![0.0; n];
+        let mut dx = vec![0.0; 2 * n];
+        for _ in 0..10 {
+            let (q, u) = random_state(&tree, &mut rng);
+            let x: Vec<f64> = q.iter().chain(&u).copied().collect();
+            ode.derivative(0.0, &x, &mut dx).unwrap();
+            sys.mass_matrix(&q, &mut m);
+            sys.forcing_with_tensions(&q, &u, &tau, &forces, &tensions, &mut reference);
+            ltdl_factor(&mut m, n, parents).unwrap();
+            ltdl_solve(&m, n, parents, &mut reference);
+            let d = relative_difference(&dx[n..], &reference);
+            assert!(d <= 1e-10, "{}: accelerations differ by {d:e}", sys.name());
+        }
+    }
+}
