@@ -148,7 +148,12 @@ impl<'a> MusculoskeletalOde<'a> {
             lines: vec![[0.0; 6]; sys.muscle_segments()],
             qdot: vec![0.0; n],
             scratch: vec![0.0; layout.dim()],
-            jacobian: StiffJacobian::new(n, layout.n_muscle, sys.contact_points().len()),
+            jacobian: StiffJacobian::new(
+                n,
+                layout.n_muscle,
+                sys.contact_points().len(),
+                sys.muscle_segments(),
+            ),
         }
     }
 

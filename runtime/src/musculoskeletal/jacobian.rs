@@ -14,17 +14,24 @@
 //!   point `c`'s velocity Jacobian (the generated contact kinematics evaluated at unit speeds,
 //!   since the velocities are linear in `u`), `D_c` the derivative of its ground force with
 //!   respect to its own velocity (vertical damping of 5.12 while in contact; the exact 2×2
-//!   derivative of the smoothed friction 5.13–5.14 at the current normal force). `D_c` and the
-//!   support damping are negative semi-definite, so `M − hγC` is positive definite, and it has
-//!   the tree sparsity of `M` (every `J_c` is nonzero only on the ancestors of its foot), so
-//!   the tree-sparse `LᵀDL` of [`crate::solve`] factors it with no fill-in.
-//! * `∂activation'/∂activation` and `∂L_CE'/∂L_CE`: each muscle's own diagonal, by a forward
-//!   difference of its activation and contraction dynamics (one muscle evaluation each),
-//!   clipped at zero from above.
+//!   derivative of the smoothed friction 5.13–5.14 at the current normal force); `D_c` and
+//!   the support damping are negative semi-definite. Likewise `∂u'/∂q ⊇ M⁻¹ K` with the
+//!   contact springs' `∂F_y/∂y`, the passive moments' and the support's stiffness.
+//! * The tendons: `∂u'/∂L_CE = M⁻¹ Rᵀ diag(∂F_SEE/∂L_CE)`, `∂u'/∂q ⊇ −M⁻¹ Rᵀ
+//!   diag(∂F_SEE/∂L_MTU) R` and `∂L_CE'/∂q = −diag(∂V_CE/∂L_MTU) R` with the moment arms `R`.
+//!   Treating only the CE diagonal implicitly is not enough: the stiff modes at low activation
+//!   couple each CE length with the joints its tendon crosses (a finite-difference Jacobian
+//!   with the full `J` took 76 steps for 0.1 s, the diagonal-only `W` 559).
+//! * `∂activation'/∂activation` and `∂L_CE'/∂L_CE`: each muscle's own diagonal.
 //!
-//! Everything else (gravity, Coriolis terms, contact and tendon springs, the coupling between
-//! muscles and skeleton) is left to the method's explicit part: a W-method keeps its order for
-//! any `W`.
+//! The muscle derivatives are forward differences of each muscle's own activation and
+//! contraction dynamics (two contraction evaluations per muscle per step); the moment arms
+//! (minus the lengthening speeds at unit speeds) and the contact Jacobians (contact
+//! velocities at unit speeds) are probed with column colouring (6 and 12 evaluations instead
+//! of 24 for kudo2seg) and refreshed every few steps or when a coordinate has moved. The
+//! solve eliminates `q` and `L_CE` exactly, leaving one dense `n_q × n_q` LU per step. What
+//! `W` leaves out (gravity, Coriolis terms, the friction limit's dependence on the normal
+//! force) is integrated explicitly: a W-method keeps its order for any `W`.
 
 // Index loops mirror the block formulas.
 #![allow(clippy::needless_range_loop)]
@@ -33,6 +40,7 @@ use crate::contact::anderson::{damping_coefficient, vertical_force};
 use crate::contact::ContactParams;
 use crate::integrate::{LinearlyImplicitOde, OdeError};
 use crate::muscle::{activation_rate, contraction, MuscleParams};
+use crate::system::Line;
 use crate::tree::Vec3;
 
 use super::derivative::MusculoskeletalOde;
@@ -89,11 +97,12 @@ pub(super) struct StiffJacobian {
     velocities: Vec<Vec3>,
     lengths: Vec<f64>,
     speeds: Vec<f64>,
+    lines: Vec<Line>,
     rhs: Vec<f64>,
 }
 
 impl StiffJacobian {
-    pub(super) fn new(n: usize, n_muscle: usize, n_contact: usize) -> Self {
+    pub(super) fn new(n: usize, n_muscle: usize, n_contact: usize, n_segments: usize) -> Self {
         StiffJacobian {
             mass: vec![0.0; n * n],
             damping: vec![0.0; n * n],
@@ -123,6 +132,7 @@ impl StiffJacobian {
             velocities: vec![[0.0; 3]; n_contact],
             lengths: vec![0.0; n_muscle],
             speeds: vec![0.0; n_muscle],
+            lines: vec![[0.0; 6]; n_segments],
             rhs: vec![0.0; n],
         }
     }
@@ -321,7 +331,13 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             let mut probes = std::mem::take(&mut jac.arm_probes);
             let full = probes.due_for_full_pass() && n_m > 0;
             probes.run(n, &mut jac.unit, |columns, owners, u| {
-                sys.muscle_paths(state.q, u, &mut jac.lengths, &mut jac.speeds);
+                sys.muscle_paths(
+                    state.q,
+                    u,
+                    &mut jac.lengths,
+                    &mut jac.speeds,
+                    &mut jac.lines,
+                );
                 for i in 0..n_m {
                     let k = match owners {
                         None => columns[0],
