@@ -1,8 +1,8 @@
 //! Criterion benchmarks of the musculoskeletal model kudo2seg (90 muscles, 10 contact points,
 //! 18 passive moments): one full state derivative, and the 1.68 s simulation of
 //! `nmsim simulate --model kudo2seg --constant-stim 0.05` held in memory (no files), with the
-//! default integrator (Rosenbrock-W) at the default tolerance and at OpenSim's accuracy 1e-3,
-//! and with explicit Dormand-Prince for comparison. Run through `cargo xtask bench`, which
+//! default integrator (Rosenbrock-W) at the default tolerance (rtol 1e-4), at OpenSim's
+//! accuracy 1e-3 and at rtol 1e-6, and with explicit Dormand-Prince at the default tolerance. Run through `cargo xtask bench`, which
 //! reports them next to OpenSim's forward simulation of the exported model.
 
 use std::ops::ControlFlow;

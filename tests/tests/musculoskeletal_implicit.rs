@@ -165,18 +165,22 @@ fn structured_jacobian_matches_finite_differences_block_by_block() {
 
 #[test]
 fn rosenbrock_agrees_with_dormand_prince() {
-    // 0.2 s from standing (loading of the feet, the first sway): both at rtol 1e-6.
+    // 0.2 s from standing (loading of the feet, the first sway), against Dormand-Prince at
+    // rtol 1e-8: Rosenbrock-W at rtol 1e-6 and at the default tolerance.
     let duration = 0.2;
-    let implicit = run(Integrator::RosenbrockW, duration, 1e-6, 1e-8);
     let explicit = run(Integrator::DormandPrince, duration, 1e-8, 1e-10);
     let layout = StateLayout::of(model());
-    let mut worst: f64 = 0.0;
-    for i in 0..implicit.len() {
-        let (a, b) = (implicit.state(i), explicit.state(i));
-        for k in layout.q() {
-            worst = worst.max((a[k] - b[k]).abs());
+    let defaults = SimulationSettings::default();
+    for (rtol, atol, bound) in [(1e-6, 1e-8, 1e-4), (defaults.rtol, defaults.atol, 1e-3)] {
+        let implicit = run(Integrator::RosenbrockW, duration, rtol, atol);
+        let mut worst: f64 = 0.0;
+        for i in 0..implicit.len() {
+            let (a, b) = (implicit.state(i), explicit.state(i));
+            for k in layout.q() {
+                worst = worst.max((a[k] - b[k]).abs());
+            }
         }
+        eprintln!("rtol {rtol:e}: largest coordinate difference to DOPRI5: {worst:.2e}");
+        assert!(worst < bound, "rtol {rtol:e}: largest coordinate difference {worst:e}");
     }
-    eprintln!("largest coordinate difference, ROS34PW2 vs DOPRI5: {worst:.2e}");
-    assert!(worst < 1e-4, "largest coordinate difference {worst:e}");
 }

@@ -165,6 +165,7 @@ pub struct MskTiming {
     /// and Dormand-Prince at the default tolerance.
     simulation_default_s: f64,
     simulation_1e3_s: f64,
+    simulation_1e6_s: f64,
     simulation_dopri5_s: f64,
     /// `nmsim simulate` wall time with its .sto, CSV and PNG output (s), and its summary line.
     cli_s: f64,
@@ -194,6 +195,7 @@ fn msk_comparison(
     let derivative_ns = estimate("state_derivative")?;
     let simulation_default_s = estimate("simulation_default")? * 1e-9;
     let simulation_1e3_s = estimate("simulation_rtol_1e-3")? * 1e-9;
+    let simulation_1e6_s = estimate("simulation_rtol_1e-6")? * 1e-9;
     let simulation_dopri5_s = estimate("simulation_dopri5_default")? * 1e-9;
 
     let out_dir = bench_dir.join(format!("sim-{MSK_MODEL}"));
@@ -225,6 +227,7 @@ fn msk_comparison(
         derivative_ns,
         simulation_default_s,
         simulation_1e3_s,
+        simulation_1e6_s,
         simulation_dopri5_s,
         cli_s,
         cli_summary,
@@ -1259,8 +1262,9 @@ fn render_msk(
                 s,
                 "Full state derivative: {:.2} µs (target: under 10 µs).\n\n\
                  | 1.68 s simulation | wall time (s) | OpenSim / ours |\n|---|---:|---:|\n\
-                 | ours, Rosenbrock-W, default tolerance (rtol 1e-6, atol 1e-8) | {:.3} | {:.0} |\n\
-                 | ours, Rosenbrock-W, rtol 1e-3 (OpenSim's accuracy) | {:.3} | {:.0} |\n\
+                 | ours, Rosenbrock-W, default tolerance (rtol 1e-4, atol 1e-6) | {:.3} | {:.0} |\n\
+                 | ours, Rosenbrock-W, rtol 1e-3, atol 1e-5 (OpenSim's accuracy) | {:.3} | {:.0} |\n\
+                 | ours, Rosenbrock-W, rtol 1e-6, atol 1e-8 | {:.3} | {:.0} |\n\
                  | ours, Dormand-Prince, default tolerance | {:.3} | {:.1} |\n\
                  | ours, `nmsim simulate` with its .sto/CSV/PNG output | {:.3} | {:.0} |\n\
                  | OpenSim 4.6, accuracy 1e-3 ({} steps) | {:.2} | 1 |\n\n\
@@ -1270,6 +1274,8 @@ fn render_msk(
                 ratio(m.simulation_default_s),
                 m.simulation_1e3_s,
                 ratio(m.simulation_1e3_s),
+                m.simulation_1e6_s,
+                ratio(m.simulation_1e6_s),
                 m.simulation_dopri5_s,
                 ratio(m.simulation_dopri5_s),
                 m.cli_s,

@@ -77,11 +77,12 @@ pub struct SimulateMskArgs {
     /// Integration method.
     #[arg(long, value_enum, default_value_t = MskIntegrator::Rosenbrock)]
     pub integrator: MskIntegrator,
-    /// Relative tolerance of the integrator.
-    #[arg(long, default_value_t = 1e-6)]
+    /// Relative tolerance of the integrator (1e-4 keeps kudo2seg's coordinates within about
+    /// 5e-4 rad of a tight reference over 1.68 s; OpenSim's default accuracy is 1e-3).
+    #[arg(long, default_value_t = 1e-4)]
     pub rtol: f64,
     /// Absolute tolerance of the integrator.
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value_t = 1e-6)]
     pub atol: f64,
     /// Interval between output rows (s).
     #[arg(long, default_value_t = 0.002)]
@@ -613,8 +614,8 @@ mod tests {
             no_mirror: false,
             duration: 0.01,
             integrator: MskIntegrator::Rosenbrock,
-            rtol: 1e-6,
-            atol: 1e-8,
+            rtol: 1e-4,
+            atol: 1e-6,
             output_step: 0.002,
             out_dir: dir.to_path_buf(),
             initial_state: None,

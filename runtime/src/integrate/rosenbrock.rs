@@ -170,6 +170,12 @@ pub struct RosenbrockW {
     pub max_steps: usize,
     dim: usize,
     tableau: Tableau,
+    /// Accepted steps a `W` is used for before the next
+    /// [`LinearlyImplicitOde::update_jacobian`] (default 1: every step). A W-method keeps its
+    /// order with an old `W`; a rejected step retries with a fresh one.
+    pub jacobian_steps: usize,
+    /// Accepted steps since the last update (`None`: no valid `W`).
+    jacobian_age: Option<usize>,
     /// `f0` holds `f(t, x)` at the current step's start and `W` is prepared there.
     start_ready: bool,
     /// `f0` was given by the caller ([`RosenbrockW::set_initial_rate`]).
@@ -205,6 +211,8 @@ impl RosenbrockW {
             max_steps: 1_000_000,
             dim,
             tableau: Tableau::ros34pw2(),
+            jacobian_steps: 1,
+            jacobian_age: None,
             start_ready: false,
             start_rate_given: false,
             f0: v(),
@@ -243,6 +251,7 @@ impl RosenbrockW {
     ) -> Result<IntegrationStats, IntegrateError> {
         self.check(ode, t0, t1, x)?;
         self.start_ready = false;
+        // A W from an earlier call may be kept (the caller continues the same trajectory).
         let rate_given = std::mem::replace(&mut self.start_rate_given, false);
         let mut stats = IntegrationStats {
             t_end: t0,
@@ -316,6 +325,9 @@ impl RosenbrockW {
             if err <= 1.0 {
                 x.copy_from_slice(&self.x_new);
                 self.start_ready = false;
+                if let Some(age) = &mut self.jacobian_age {
+                    *age += 1;
+                }
                 t = if last { t1 } else { t + h };
                 stats.accepted += 1;
                 stats.t_end = t;
@@ -338,6 +350,11 @@ impl RosenbrockW {
                 stats.rejected += 1;
                 last_rejected = true;
                 h *= fac.min(1.0);
+                if self.jacobian_age.is_some_and(|age| age > 0) {
+                    // Retry with a fresh W (which needs f(t, x) evaluated again just before).
+                    self.jacobian_age = None;
+                    self.start_ready = false;
+                }
             }
         }
     }
@@ -436,7 +453,8 @@ impl RosenbrockW {
         let n = self.dim;
         let tab = self.tableau;
         let shift = h * GAMMA;
-        // A retry after a rejection starts from the same (t, x): f(t, x) and W are reused.
+        // A retry after a rejection starts from the same (t, x): f(t, x) is reused, and W too
+        // unless it was older than this step.
         if !self.start_ready {
             if !self.start_rate_given {
                 ode.derivative(t, x, &mut self.f0).map_err(StepError::Ode)?;
@@ -447,8 +465,14 @@ impl RosenbrockW {
             if !bad.is_empty() {
                 return Err(StepError::NonFiniteStart(bad));
             }
-            ode.update_jacobian(t, x, &self.f0)
-                .map_err(StepError::Ode)?;
+            if self
+                .jacobian_age
+                .is_none_or(|age| age >= self.jacobian_steps)
+            {
+                ode.update_jacobian(t, x, &self.f0)
+                    .map_err(StepError::Ode)?;
+                self.jacobian_age = Some(0);
+            }
             self.start_ready = true;
         }
         for i in 0..4 {

@@ -41,13 +41,17 @@ pub struct SimulationSettings {
 }
 
 impl Default for SimulationSettings {
-    /// The thesis's 1.68 s, outputs every 2 ms, `rtol` 1e-6, `atol` 1e-8, Rosenbrock-W.
+    /// The thesis's 1.68 s, outputs every 2 ms, Rosenbrock-W at `rtol` 1e-4, `atol` 1e-6.
+    ///
+    /// On kudo2seg falling from standing at constant stimulation 0.05 that tolerance keeps
+    /// every coordinate within 5e-4 rad (0.03°) of a Dormand-Prince reference at rtol 1e-8
+    /// over the 1.68 s (rtol 1e-3: 2.3e-3 rad; rtol 1e-6: 1.5e-5 rad).
     fn default() -> Self {
         SimulationSettings {
             duration: 1.68,
             output_step: 0.002,
-            rtol: 1e-6,
-            atol: 1e-8,
+            rtol: 1e-4,
+            atol: 1e-6,
             h_max: None,
             integrator: Integrator::RosenbrockW,
         }
