@@ -181,6 +181,9 @@ fn rosenbrock_agrees_with_dormand_prince() {
             }
         }
         eprintln!("rtol {rtol:e}: largest coordinate difference to DOPRI5: {worst:.2e}");
-        assert!(worst < bound, "rtol {rtol:e}: largest coordinate difference {worst:e}");
+        assert!(
+            worst < bound,
+            "rtol {rtol:e}: largest coordinate difference {worst:e}"
+        );
     }
 }
