@@ -53,6 +53,12 @@ fn benches(c: &mut Criterion) {
             Some(1e-5),
         ),
         (
+            "simulation_rtol_1e-6",
+            Integrator::RosenbrockW,
+            Some(1e-6),
+            Some(1e-8),
+        ),
+        (
             "simulation_dopri5_default",
             Integrator::DormandPrince,
             None,
