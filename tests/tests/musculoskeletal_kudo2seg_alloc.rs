@@ -56,3 +56,36 @@ fn kudo2seg_derivative_does_not_allocate() {
     assert_eq!(count, 0);
     assert!(dx.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn kudo2seg_rosenbrock_steps_do_not_allocate_after_the_first() {
+    // The first integration sizes the Jacobian's probe plans; afterwards the steps (stages,
+    // Jacobian updates with moment-arm refreshes and full probe passes, solves) allocate
+    // nothing.
+    use runtime::integrate::RosenbrockW;
+    use runtime::musculoskeletal::{standing_posture, ConstantStimulation};
+    use std::ops::ControlFlow;
+    let sys: &dyn System = generated::find("kudo2seg").expect("kudo2seg is generated");
+    let q = standing_posture(sys);
+    let mut x = initial_state(sys, &q, &vec![0.0; sys.n_q()], &vec![0.05; 90])
+        .unwrap()
+        .x;
+    let mut ode = MusculoskeletalOde::new(sys, Box::new(ConstantStimulation(0.05)));
+    let mut r = RosenbrockW::new(ode.dim());
+    r.rtol = 1e-4;
+    r.atol = 1e-6;
+    r.h_max = Some(0.002);
+    let mut go_on = |_: f64, _: &[f64]| ControlFlow::Continue(());
+    r.integrate(&mut ode, 0.0, 0.01, &mut x, &mut go_on)
+        .unwrap();
+    let mut steps = 0;
+    let count = allocations_in(|| {
+        // Long enough for moment-arm refreshes and a full probe pass (every 64 refreshes).
+        let stats = r
+            .integrate(&mut ode, 0.01, 0.6, &mut x, &mut go_on)
+            .unwrap();
+        steps = stats.accepted;
+    });
+    assert!(steps > 300, "{steps} steps");
+    assert_eq!(count, 0, "{count} allocations in {steps} steps");
+}
