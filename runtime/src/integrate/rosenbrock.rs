@@ -5,10 +5,11 @@
 //! linear solve per stage with the matrix `I − hγ·W`, `W ≈ ∂f/∂x`. A *W-method* keeps its
 //! order for **any** matrix `W`: `W` only decides which stiff components are damped
 //! implicitly. That is what makes it fit structured models: a musculoskeletal model supplies
-//! the cheap, structured part of its Jacobian that holds the stiffness (contact damping through
-//! the mass matrix, the diagonal of the muscle states) and solves with it in its own way
-//! ([`LinearlyImplicitOde`]); everything it leaves out is integrated explicitly, to third
-//! order. With `W = 0` the method is an explicit third-order Runge-Kutta method.
+//! the cheap, structured part of its Jacobian that holds the stiffness (contact damping and
+//! stiffness through the mass matrix, the tendons' coupling of CE lengths and joints, the
+//! muscle states' diagonals) and solves with it in its own way ([`LinearlyImplicitOde`]);
+//! everything it leaves out is integrated explicitly, to third order. With `W = 0` the method
+//! is an explicit third-order Runge-Kutta method.
 //!
 //! The stages are computed in the transformed form of Hairer and Wanner (*Solving Ordinary
 //! Differential Equations II*, §IV.7, eq. 7.25), which needs no products with `W`:
@@ -22,7 +23,11 @@
 //! Time enters only through the stage times (the time derivative of `f` is approximated by
 //! zero, which a W-method allows). The method is stiffly accurate (`x_new` is the last stage's
 //! argument plus its own correction) and L-stable for the exact Jacobian. Four derivative
-//! evaluations and one [`LinearlyImplicitOde::update_jacobian`] per step.
+//! evaluations and one [`LinearlyImplicitOde::update_jacobian`] per step; a retry after a
+//! rejection reuses `f(t, x)` and `W` (three evaluations), a caller that has just evaluated
+//! the model at the start can pass that rate ([`RosenbrockW::set_initial_rate`]), and `W` can
+//! be kept for several steps ([`RosenbrockW::jacobian_steps`]). The step-size control is the
+//! classical `h·0.9·err^(−1/3)` (a PI controller took more steps on the musculoskeletal model).
 //!
 //! [`FiniteDifferenceJacobian`] makes any small [`Ode`] usable with a dense forward-difference
 //! Jacobian and an LU solve.
@@ -36,8 +41,9 @@ use super::{IntegrateError, IntegrationStats, Ode, OdeError};
 
 /// An [`Ode`] that can solve linear systems with an approximation `W ≈ ∂f/∂x` of its Jacobian.
 pub trait LinearlyImplicitOde: Ode {
-    /// Prepare `W` at `(t, x)`. The integrator calls this once per step attempt, immediately
-    /// after `derivative(t, x)` returned `fx`, so the model's last evaluation is at `(t, x)`.
+    /// Prepare `W` at `(t, x)`. The integrator calls this when it needs a new `W` (by default
+    /// once per accepted step), immediately after `derivative(t, x)` returned `fx`, so the
+    /// model's last evaluation is at `(t, x)`.
     fn update_jacobian(&mut self, t: f64, x: &[f64], fx: &[f64]) -> Result<(), OdeError>;
     /// Overwrite `v` with the solution `z` of `(I − c·W) z = v`, for the `W` of the last
     /// [`update_jacobian`](LinearlyImplicitOde::update_jacobian) and a shift `c = hγ > 0`

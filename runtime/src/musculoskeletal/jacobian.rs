@@ -327,9 +327,9 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             Some(age) => moved || age >= ARM_REFRESH_AGE,
         };
         let n_contact = jac.positions.len();
-        if stale {
+        if stale && n_m > 0 {
             let mut probes = std::mem::take(&mut jac.arm_probes);
-            let full = probes.due_for_full_pass() && n_m > 0;
+            let full = probes.due_for_full_pass();
             probes.run(n, &mut jac.unit, |columns, owners, u| {
                 sys.muscle_paths(
                     state.q,
@@ -371,7 +371,8 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                     .extend(jac.crossed[i].iter().map(|&k| (k, row[k])));
             }
             jac.arm_offsets[n_m] = jac.arm_entries.len();
-
+        }
+        if stale && n_contact > 0 {
             // Contact velocity Jacobians: the velocities are linear in u, and a contact point's
             // velocity depends only on the coordinates above its foot.
             let mut probes = std::mem::take(&mut jac.contact_probes);
@@ -400,6 +401,8 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                 probes.colour(n, &jac.support_of);
             }
             jac.contact_probes = probes;
+        }
+        if stale {
             jac.arms_q.copy_from_slice(state.q);
             jac.arms_age = Some(0);
         } else if let Some(age) = &mut jac.arms_age {
