@@ -402,11 +402,31 @@ pub struct Contraction {
 /// `l_mtu` (m).
 #[inline]
 pub fn contraction(p: &MuscleParams, activation: f64, l_ce: f64, l_mtu: f64) -> Contraction {
+    contraction_at(p, p.pennation.cos(), activation, l_ce, l_mtu)
+}
+
+/// [`contraction`] with `cos α` given (`cos_pennation = p.pennation.cos()`): callers that
+/// evaluate a muscle many times compute the cosine once (a libm call is a sizeable part of one
+/// muscle evaluation).
+#[inline]
+pub fn contraction_at(
+    p: &MuscleParams,
+    cos_pennation: f64,
+    activation: f64,
+    l_ce: f64,
+    l_mtu: f64,
+) -> Contraction {
     let q = effective_activation(activation);
     let f_isom = isometric_force_factor(p, l_ce);
-    let tendon = tendon_force(p, l_ce, l_mtu);
+    let stretch = l_mtu - l_ce * cos_pennation - p.l_slack;
+    let tendon = if stretch > 0.0 {
+        let r = stretch / (SEE_STRAIN_AT_FMAX * p.l_slack);
+        p.fmax * r * r
+    } else {
+        0.0
+    };
     let pee = parallel_elastic_force(p, l_ce);
-    let ce = tendon / p.pennation.cos() - pee;
+    let ce = tendon / cos_pennation - pee;
     let fv = ForceVelocity::new(p, q, f_isom);
     let v_ce = fv.velocity(ce / (p.fmax * q)) * p.l_ce_opt;
     Contraction {

@@ -17,8 +17,8 @@ pub mod hill;
 pub use activation::{activation_rate, ACTIVATION_MIN, T_ACT, T_DEACT};
 pub use energy::{muscle_power, EnergyParams, MusclePower};
 pub use hill::{
-    contraction, contraction_velocity, isometric_fibre_length, isometric_force_factor,
-    tendon_force, Contraction, MuscleParamError, MuscleParams,
+    contraction, contraction_at, contraction_velocity, isometric_fibre_length,
+    isometric_force_factor, tendon_force, Contraction, MuscleParamError, MuscleParams,
 };
 
 /// The two states of one muscle.
@@ -59,6 +59,21 @@ pub fn evaluate(p: &MuscleParams, state: &MuscleState, stim: f64, l_mtu: f64) ->
     MuscleOutput {
         activation_rate: activation_rate(stim, state.activation),
         contraction: contraction(p, state.activation, state.l_ce, l_mtu),
+    }
+}
+
+/// [`evaluate`] with `cos α` given (see [`contraction_at`]).
+#[inline]
+pub fn evaluate_at(
+    p: &MuscleParams,
+    cos_pennation: f64,
+    state: &MuscleState,
+    stim: f64,
+    l_mtu: f64,
+) -> MuscleOutput {
+    MuscleOutput {
+        activation_rate: activation_rate(stim, state.activation),
+        contraction: contraction_at(p, cos_pennation, state.activation, state.l_ce, l_mtu),
     }
 }
 

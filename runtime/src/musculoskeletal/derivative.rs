@@ -3,7 +3,7 @@
 
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::{Ode, OdeError};
-use crate::muscle::{evaluate, MuscleOutput, MuscleParams, MuscleState};
+use crate::muscle::{evaluate_at, MuscleOutput, MuscleParams, MuscleState};
 use crate::system::{Line, System};
 use crate::tree::Vec3;
 
@@ -107,6 +107,8 @@ pub struct MusculoskeletalOde<'a> {
     sys: &'a dyn System,
     layout: StateLayout,
     params: &'a [MuscleParams],
+    /// `cos α` of every muscle, computed once.
+    cos_pennation: Vec<f64>,
     stimulation: Box<dyn Stimulation + 'a>,
     /// Ground contact constants (default: the thesis's).
     pub contact: ContactParams,
@@ -139,6 +141,11 @@ impl<'a> MusculoskeletalOde<'a> {
             sys,
             layout,
             params: sys.muscle_params(),
+            cos_pennation: sys
+                .muscle_params()
+                .iter()
+                .map(|p| p.pennation.cos())
+                .collect(),
             stimulation,
             contact: ContactParams::default(),
             support: Support::default(),
@@ -178,9 +185,14 @@ impl<'a> MusculoskeletalOde<'a> {
     }
 
     /// For the Jacobian approximation ([`super::jacobian`]): the last evaluation's outputs,
-    /// the Jacobian storage and the support.
-    pub(super) fn jacobian_parts(&mut self) -> (&Outputs, &mut StiffJacobian, &Support) {
-        (&self.outputs, &mut self.jacobian, &self.support)
+    /// the Jacobian storage, the support and the muscles' `cos α`.
+    pub(super) fn jacobian_parts(&mut self) -> (&Outputs, &mut StiffJacobian, &Support, &[f64]) {
+        (
+            &self.outputs,
+            &mut self.jacobian,
+            &self.support,
+            &self.cos_pennation,
+        )
     }
 
     /// Replace the stimulation source.
@@ -221,8 +233,9 @@ impl<'a> MusculoskeletalOde<'a> {
                 activation: state.activation[i],
                 l_ce: state.l_ce[i],
             };
-            let o = evaluate(
+            let o = evaluate_at(
                 &self.params[i],
+                self.cos_pennation[i],
                 &muscle_state,
                 out.stim[i],
                 out.mtu_length[i],

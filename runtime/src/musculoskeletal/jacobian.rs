@@ -39,7 +39,7 @@
 use crate::contact::anderson::{damping_coefficient, vertical_force};
 use crate::contact::ContactParams;
 use crate::integrate::{LinearlyImplicitOde, OdeError};
-use crate::muscle::{activation_rate, contraction, MuscleParams};
+use crate::muscle::{activation_rate, contraction_at, MuscleParams};
 use crate::system::Line;
 use crate::tree::Vec3;
 
@@ -295,7 +295,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         let state = layout.split(x);
         let params: &[MuscleParams] = sys.muscle_params();
         let contact = self.contact;
-        let (outputs, jac, support) = self.jacobian_parts();
+        let (outputs, jac, support, cos_pennation) = self.jacobian_parts();
         let jac = &mut *jac;
 
         // Muscle derivatives, by forward differences around the last evaluation (at x).
@@ -307,10 +307,10 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             let rate = activation_rate(outputs.stim[i], a + da);
             jac.d_activation[i] = finite((rate - base.activation_rate) / da).min(0.0);
             let dl = 1e-7 * params[i].l_ce_opt;
-            let c = contraction(&params[i], a, l_ce + dl, l_mtu);
+            let c = contraction_at(&params[i], cos_pennation[i], a, l_ce + dl, l_mtu);
             jac.d_l_ce[i] = finite((c.v_ce - base.l_ce_rate()) / dl).min(0.0);
             jac.d_force_d_l_ce[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
-            let c = contraction(&params[i], a, l_ce, l_mtu + dl);
+            let c = contraction_at(&params[i], cos_pennation[i], a, l_ce, l_mtu + dl);
             jac.d_rate_d_mtu[i] = finite((c.v_ce - base.l_ce_rate()) / dl);
             jac.d_force_d_mtu[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
         }
@@ -477,7 +477,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         let layout = self.layout();
         let sys = self.system();
         let (n, n_m) = (layout.n_q, layout.n_muscle);
-        let (_, jac, _) = self.jacobian_parts();
+        let (_, jac, _, _) = self.jacobian_parts();
         if jac.factored_shift != Some(c) {
             for (a, ((m, d), k)) in jac
                 .lu
