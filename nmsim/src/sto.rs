@@ -52,9 +52,10 @@ impl StoWriter {
     /// If `values` does not have one value per column (a caller contract).
     pub fn row(&mut self, time: f64, values: &[f64]) -> std::io::Result<()> {
         assert_eq!(values.len(), self.n_columns, "one value per .sto column");
-        write!(self.out, "{}", crate::export::num(time))?;
+        crate::export::write_num(&mut self.out, time)?;
         for &v in values {
-            write!(self.out, "\t{}", crate::export::num(v))?;
+            self.out.write_all(b"\t")?;
+            crate::export::write_num(&mut self.out, v)?;
         }
         writeln!(self.out)?;
         self.rows += 1;

@@ -276,9 +276,10 @@ impl Writers {
         }
         self.row.extend_from_slice(&o.total_contact_force());
         self.contacts.row(t, &self.row)?;
-        write!(self.csv, "{}", crate::export::num(t))?;
+        crate::export::write_num(&mut self.csv, t)?;
         for v in x.iter().chain(&o.tensions).chain(&self.row) {
-            write!(self.csv, ",{}", crate::export::num(*v))?;
+            self.csv.write_all(b",")?;
+            crate::export::write_num(&mut self.csv, *v)?;
         }
         writeln!(self.csv)
     }
