@@ -271,14 +271,7 @@ pub fn run(options: &Options) -> Result<(), String> {
         cargo(&root)
             .args(["build", "--release", "-p", "nmsim"])
             .status_ok("cargo build --release -p nmsim")?;
-        let venv = target.join("bench-venv");
-        let python = venv.join("bin").join("python");
-        if !python.exists() {
-            Command::new("python3")
-                .args(["-m", "venv"])
-                .arg(&venv)
-                .status_ok("python3 -m venv")?;
-        }
+        let python = bench_venv(&target)?;
         let machine = machine_info();
         let msk = msk_comparison(
             &root,
@@ -367,13 +360,14 @@ pub fn run(options: &Options) -> Result<(), String> {
 
     let msk = (options.peers && generated_models.iter().any(|m| m == MSK_MODEL)).then(|| {
         eprintln!("== {MSK_MODEL} simulation: ours and OpenSim");
-        let python = target.join("bench-venv").join("bin").join("python");
-        msk_comparison(
-            &root,
-            &target.join("release").join("nmsim"),
-            &python,
-            &bench_dir,
-        )
+        bench_venv(&target).and_then(|python| {
+            msk_comparison(
+                &root,
+                &target.join("release").join("nmsim"),
+                &python,
+                &bench_dir,
+            )
+        })
     });
 
     eprintln!("== trunk fitting (criterion)");
@@ -569,9 +563,8 @@ struct PeerSetup {
     pinocchio_flags: String,
 }
 
-/// Creates the virtual environment with the peers' wheels if needed and compiles the peer
-/// programs (again only when their source or flags changed).
-fn setup_peers(root: &Path, target: &Path, bench_dir: &Path) -> Result<PeerSetup, String> {
+/// The Python of the benchmarks' virtual environment `<target>/bench-venv`, created if missing.
+fn bench_venv(target: &Path) -> Result<PathBuf, String> {
     let venv = target.join("bench-venv");
     let python = venv.join("bin").join("python");
     if !python.exists() {
@@ -581,6 +574,14 @@ fn setup_peers(root: &Path, target: &Path, bench_dir: &Path) -> Result<PeerSetup
             .arg(&venv)
             .status_ok("python3 -m venv")?;
     }
+    Ok(python)
+}
+
+/// Creates the virtual environment with the peers' wheels if needed and compiles the peer
+/// programs (again only when their source or flags changed).
+fn setup_peers(root: &Path, target: &Path, bench_dir: &Path) -> Result<PeerSetup, String> {
+    let venv = target.join("bench-venv");
+    let python = bench_venv(target)?;
     let script = root.join("xtask/bench/peer_paths.py");
     let paths = match output_of(Command::new(&python).arg(&script), "peer_paths.py") {
         Ok(p) => p,

@@ -4,7 +4,7 @@
 
 use std::ops::ControlFlow;
 
-use super::{IntegrateError, IntegrationStats, Ode};
+use super::{invalid, non_finite_indices, AdaptiveSettings, IntegrateError, IntegrationStats, Ode};
 
 // Butcher tableau.
 const C2: f64 = 1.0 / 5.0;
@@ -125,16 +125,6 @@ struct Settings {
     h_min: f64,
     h_max: f64,
     max_steps: usize,
-}
-
-fn invalid(message: String) -> IntegrateError {
-    IntegrateError::InvalidInput { message }
-}
-
-fn non_finite_indices(values: &[f64]) -> Vec<usize> {
-    (0..values.len())
-        .filter(|&i| !values[i].is_finite())
-        .collect()
 }
 
 impl DormandPrince {
@@ -265,45 +255,14 @@ impl DormandPrince {
         t1: f64,
         x: &[f64],
     ) -> Result<Settings, IntegrateError> {
-        if ode.dim() != self.dim || x.len() != self.dim {
-            return Err(invalid(format!(
-                "integrator made for dimension {}, model has {} and state {}",
-                self.dim,
-                ode.dim(),
-                x.len()
-            )));
+        let h_max = AdaptiveSettings {
+            rtol: self.rtol,
+            atol: self.atol,
+            h_init: self.h_init,
+            h_min: self.h_min,
+            h_max: self.h_max,
         }
-        if !(t0.is_finite() && t1.is_finite() && t1 >= t0) {
-            return Err(invalid(format!(
-                "need finite t0 <= t1, got t0 = {t0}, t1 = {t1}"
-            )));
-        }
-        let tolerance_ok = self.rtol.is_finite()
-            && self.atol.is_finite()
-            && self.rtol >= 0.0
-            && self.atol >= 0.0
-            && self.rtol + self.atol > 0.0;
-        if !tolerance_ok {
-            return Err(invalid(format!(
-                "tolerances must be finite, non-negative and not both zero: rtol = {}, atol = {}",
-                self.rtol, self.atol
-            )));
-        }
-        let h_max = self.h_max.unwrap_or(t1 - t0);
-        if (h_max.is_nan() || h_max <= 0.0) && t1 > t0 {
-            return Err(invalid(format!("h_max must be positive, got {h_max}")));
-        }
-        if let Some(h) = self.h_init {
-            if !h.is_finite() || h <= 0.0 {
-                return Err(invalid(format!("h_init must be positive, got {h}")));
-            }
-        }
-        if self.h_min.is_nan() || self.h_min < 0.0 {
-            return Err(invalid(format!(
-                "h_min must be non-negative, got {}",
-                self.h_min
-            )));
-        }
+        .check(self.dim, ode.dim(), x.len(), t0, t1)?;
         Ok(Settings {
             rtol: self.rtol,
             atol: self.atol,

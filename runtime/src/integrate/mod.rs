@@ -90,3 +90,76 @@ pub struct IntegrationStats {
     /// continuation. A last step shortened to land on the end time does not shrink it.
     pub next_step: f64,
 }
+
+pub(crate) fn invalid(message: String) -> IntegrateError {
+    IntegrateError::InvalidInput { message }
+}
+
+/// Indices of the non-finite components of `values`.
+pub(crate) fn non_finite_indices(values: &[f64]) -> Vec<usize> {
+    (0..values.len())
+        .filter(|&i| !values[i].is_finite())
+        .collect()
+}
+
+/// The settings of an adaptive integration, as the integrators' public fields hold them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AdaptiveSettings {
+    pub rtol: f64,
+    pub atol: f64,
+    pub h_init: Option<f64>,
+    pub h_min: f64,
+    pub h_max: Option<f64>,
+}
+
+impl AdaptiveSettings {
+    /// Checks a request to integrate a model of dimension `ode_dim` from state length `x_len`
+    /// over `[t0, t1]` with stages made for `dim`; returns the largest step (`h_max`, or the
+    /// whole interval).
+    pub(crate) fn check(
+        &self,
+        dim: usize,
+        ode_dim: usize,
+        x_len: usize,
+        t0: f64,
+        t1: f64,
+    ) -> Result<f64, IntegrateError> {
+        if ode_dim != dim || x_len != dim {
+            return Err(invalid(format!(
+                "integrator made for dimension {dim}, model has {ode_dim} and state {x_len}"
+            )));
+        }
+        if !(t0.is_finite() && t1.is_finite() && t1 >= t0) {
+            return Err(invalid(format!(
+                "need finite t0 <= t1, got t0 = {t0}, t1 = {t1}"
+            )));
+        }
+        let tolerance_ok = self.rtol.is_finite()
+            && self.atol.is_finite()
+            && self.rtol >= 0.0
+            && self.atol >= 0.0
+            && self.rtol + self.atol > 0.0;
+        if !tolerance_ok {
+            return Err(invalid(format!(
+                "tolerances must be finite, non-negative and not both zero: rtol = {}, atol = {}",
+                self.rtol, self.atol
+            )));
+        }
+        let h_max = self.h_max.unwrap_or(t1 - t0);
+        if (h_max.is_nan() || h_max <= 0.0) && t1 > t0 {
+            return Err(invalid(format!("h_max must be positive, got {h_max}")));
+        }
+        if let Some(h) = self.h_init {
+            if !h.is_finite() || h <= 0.0 {
+                return Err(invalid(format!("h_init must be positive, got {h}")));
+            }
+        }
+        if self.h_min.is_nan() || self.h_min < 0.0 {
+            return Err(invalid(format!(
+                "h_min must be non-negative, got {}",
+                self.h_min
+            )));
+        }
+        Ok(h_max)
+    }
+}

@@ -25,9 +25,9 @@
 //! argument plus its own correction) and L-stable for the exact Jacobian. Four derivative
 //! evaluations and one [`LinearlyImplicitOde::update_jacobian`] per step; a retry after a
 //! rejection reuses `f(t, x)` and `W` (three evaluations), a caller that has just evaluated
-//! the model at the start can pass that rate ([`RosenbrockW::set_initial_rate`]), and `W` can
-//! be kept for several steps ([`RosenbrockW::jacobian_steps`]). The step-size control is the
-//! classical `h·0.9·err^(−1/3)` (a PI controller took more steps on the musculoskeletal model).
+//! the model at the start can pass that rate ([`RosenbrockW::set_initial_rate`]). (Keeping
+//! `W` for two or three steps saved nothing on kudo2seg, so `W` is renewed every step.) The
+//! step-size control is the classical `h·0.9·err^(−1/3)` (a PI controller took more steps on the musculoskeletal model).
 //!
 //! [`FiniteDifferenceJacobian`] makes any small [`Ode`] usable with a dense forward-difference
 //! Jacobian and an LU solve.
@@ -37,7 +37,9 @@
 
 use std::ops::ControlFlow;
 
-use super::{IntegrateError, IntegrationStats, Ode, OdeError};
+use super::{
+    non_finite_indices, AdaptiveSettings, IntegrateError, IntegrationStats, Ode, OdeError,
+};
 
 /// An [`Ode`] that can solve linear systems with an approximation `W ≈ ∂f/∂x` of its Jacobian.
 pub trait LinearlyImplicitOde: Ode {
@@ -176,12 +178,6 @@ pub struct RosenbrockW {
     pub max_steps: usize,
     dim: usize,
     tableau: Tableau,
-    /// Accepted steps a `W` is used for before the next
-    /// [`LinearlyImplicitOde::update_jacobian`] (default 1: every step). A W-method keeps its
-    /// order with an old `W`; a rejected step retries with a fresh one.
-    pub jacobian_steps: usize,
-    /// Accepted steps since the last update (`None`: no valid `W`).
-    jacobian_age: Option<usize>,
     /// `f0` holds `f(t, x)` at the current step's start and `W` is prepared there.
     start_ready: bool,
     /// `f0` was given by the caller ([`RosenbrockW::set_initial_rate`]).
@@ -192,16 +188,6 @@ pub struct RosenbrockW {
     rhs: Vec<f64>,
     x_new: Vec<f64>,
     error: Vec<f64>,
-}
-
-fn invalid(message: String) -> IntegrateError {
-    IntegrateError::InvalidInput { message }
-}
-
-fn non_finite_indices(values: &[f64]) -> Vec<usize> {
-    (0..values.len())
-        .filter(|&i| !values[i].is_finite())
-        .collect()
 }
 
 impl RosenbrockW {
@@ -217,8 +203,6 @@ impl RosenbrockW {
             max_steps: 1_000_000,
             dim,
             tableau: Tableau::ros34pw2(),
-            jacobian_steps: 1,
-            jacobian_age: None,
             start_ready: false,
             start_rate_given: false,
             f0: v(),
@@ -255,7 +239,14 @@ impl RosenbrockW {
         x: &mut [f64],
         observer: &mut dyn FnMut(f64, &[f64]) -> ControlFlow<()>,
     ) -> Result<IntegrationStats, IntegrateError> {
-        self.check(ode, t0, t1, x)?;
+        let h_max = AdaptiveSettings {
+            rtol: self.rtol,
+            atol: self.atol,
+            h_init: self.h_init,
+            h_min: self.h_min,
+            h_max: self.h_max,
+        }
+        .check(self.dim, ode.dim(), x.len(), t0, t1)?;
         self.start_ready = false;
         // A W from an earlier call may be kept (the caller continues the same trajectory).
         let rate_given = std::mem::replace(&mut self.start_rate_given, false);
@@ -277,7 +268,6 @@ impl RosenbrockW {
         if t1 == t0 {
             return Ok(stats);
         }
-        let h_max = self.h_max.unwrap_or(t1 - t0);
         let mut t = t0;
         self.start_rate_given = rate_given;
         let mut h = match self.h_init {
@@ -331,9 +321,6 @@ impl RosenbrockW {
             if err <= 1.0 {
                 x.copy_from_slice(&self.x_new);
                 self.start_ready = false;
-                if let Some(age) = &mut self.jacobian_age {
-                    *age += 1;
-                }
                 t = if last { t1 } else { t + h };
                 stats.accepted += 1;
                 stats.t_end = t;
@@ -356,63 +343,8 @@ impl RosenbrockW {
                 stats.rejected += 1;
                 last_rejected = true;
                 h *= fac.min(1.0);
-                if self.jacobian_age.is_some_and(|age| age > 0) {
-                    // Retry with a fresh W (which needs f(t, x) evaluated again just before).
-                    self.jacobian_age = None;
-                    self.start_ready = false;
-                }
             }
         }
-    }
-
-    fn check<O: Ode + ?Sized>(
-        &self,
-        ode: &O,
-        t0: f64,
-        t1: f64,
-        x: &[f64],
-    ) -> Result<(), IntegrateError> {
-        if ode.dim() != self.dim || x.len() != self.dim {
-            return Err(invalid(format!(
-                "integrator made for dimension {}, model has {} and state {}",
-                self.dim,
-                ode.dim(),
-                x.len()
-            )));
-        }
-        if !(t0.is_finite() && t1.is_finite() && t1 >= t0) {
-            return Err(invalid(format!(
-                "need finite t0 <= t1, got t0 = {t0}, t1 = {t1}"
-            )));
-        }
-        let tolerance_ok = self.rtol.is_finite()
-            && self.atol.is_finite()
-            && self.rtol >= 0.0
-            && self.atol >= 0.0
-            && self.rtol + self.atol > 0.0;
-        if !tolerance_ok {
-            return Err(invalid(format!(
-                "tolerances must be finite, non-negative and not both zero: rtol = {}, atol = {}",
-                self.rtol, self.atol
-            )));
-        }
-        if let Some(h) = self.h_max {
-            if h.is_nan() || h <= 0.0 {
-                return Err(invalid(format!("h_max must be positive, got {h}")));
-            }
-        }
-        if let Some(h) = self.h_init {
-            if !h.is_finite() || h <= 0.0 {
-                return Err(invalid(format!("h_init must be positive, got {h}")));
-            }
-        }
-        if self.h_min.is_nan() || self.h_min < 0.0 {
-            return Err(invalid(format!(
-                "h_min must be non-negative, got {}",
-                self.h_min
-            )));
-        }
-        Ok(())
     }
 
     /// First step `0.01 · |x| / |f(t, x)|` in the weighted RMS norm (the first guess of
@@ -459,8 +391,7 @@ impl RosenbrockW {
         let n = self.dim;
         let tab = self.tableau;
         let shift = h * GAMMA;
-        // A retry after a rejection starts from the same (t, x): f(t, x) is reused, and W too
-        // unless it was older than this step.
+        // A retry after a rejection starts from the same (t, x): f(t, x) and W are reused.
         if !self.start_ready {
             if !self.start_rate_given {
                 ode.derivative(t, x, &mut self.f0).map_err(StepError::Ode)?;
@@ -471,14 +402,8 @@ impl RosenbrockW {
             if !bad.is_empty() {
                 return Err(StepError::NonFiniteStart(bad));
             }
-            if self
-                .jacobian_age
-                .is_none_or(|age| age >= self.jacobian_steps)
-            {
-                ode.update_jacobian(t, x, &self.f0)
-                    .map_err(StepError::Ode)?;
-                self.jacobian_age = Some(0);
-            }
+            ode.update_jacobian(t, x, &self.f0)
+                .map_err(StepError::Ode)?;
             self.start_ready = true;
         }
         for i in 0..4 {

@@ -234,8 +234,13 @@ pub fn parallel_elastic_force(p: &MuscleParams, l_ce: f64) -> f64 {
 /// along its path, for CE length `l_ce` and MTU length `l_mtu`.
 #[inline]
 pub fn tendon_force(p: &MuscleParams, l_ce: f64, l_mtu: f64) -> f64 {
-    let l_see = l_mtu - l_ce * p.pennation.cos();
-    let stretch = l_see - p.l_slack;
+    tendon_force_at(p, p.pennation.cos(), l_ce, l_mtu)
+}
+
+/// [`tendon_force`] with `cos α` given (see [`contraction_at`]).
+#[inline]
+pub fn tendon_force_at(p: &MuscleParams, cos_pennation: f64, l_ce: f64, l_mtu: f64) -> f64 {
+    let stretch = l_mtu - l_ce * cos_pennation - p.l_slack;
     if stretch > 0.0 {
         let r = stretch / (SEE_STRAIN_AT_FMAX * p.l_slack);
         p.fmax * r * r
@@ -418,13 +423,7 @@ pub fn contraction_at(
 ) -> Contraction {
     let q = effective_activation(activation);
     let f_isom = isometric_force_factor(p, l_ce);
-    let stretch = l_mtu - l_ce * cos_pennation - p.l_slack;
-    let tendon = if stretch > 0.0 {
-        let r = stretch / (SEE_STRAIN_AT_FMAX * p.l_slack);
-        p.fmax * r * r
-    } else {
-        0.0
-    };
+    let tendon = tendon_force_at(p, cos_pennation, l_ce, l_mtu);
     let pee = parallel_elastic_force(p, l_ce);
     let ce = tendon / cos_pennation - pee;
     let fv = ForceVelocity::new(p, q, f_isom);

@@ -165,6 +165,15 @@ impl ColumnProbes {
         self.groups.is_empty() || self.runs.is_multiple_of(FULL_PASS_EVERY)
     }
 
+    /// The coordinate row `row`'s output belongs to in a probe of `columns` with `owners`
+    /// (see [`ColumnProbes::run`]).
+    fn owner(columns: &[usize], owners: Option<&[Option<usize>]>, row: usize) -> Option<usize> {
+        match owners {
+            None => Some(columns[0]),
+            Some(o) => o[row],
+        }
+    }
+
     /// Evaluate every probe: `probe(columns, owners, u)` with unit speeds on `columns` in
     /// `u` (zero elsewhere) evaluates the map and stores row `r`'s output under coordinate
     /// `owners[r]` (skipping `None`); in a full pass `columns` is one coordinate and `owners`
@@ -339,14 +348,9 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                     &mut jac.lines,
                 );
                 for i in 0..n_m {
-                    let k = match owners {
-                        None => columns[0],
-                        Some(o) => match o[i] {
-                            Some(k) => k,
-                            None => continue,
-                        },
-                    };
-                    jac.arms[i * n + k] = -jac.speeds[i];
+                    if let Some(k) = ColumnProbes::owner(columns, owners, i) {
+                        jac.arms[i * n + k] = -jac.speeds[i];
+                    }
                 }
             });
             if full {
@@ -383,14 +387,9 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             probes.run(n, &mut jac.unit, |columns, owners, u| {
                 sys.contact_kinematics(state.q, u, &mut jac.positions, &mut jac.velocities);
                 for c in 0..n_contact {
-                    let k = match owners {
-                        None => columns[0],
-                        Some(o) => match o[c] {
-                            Some(k) => k,
-                            None => continue,
-                        },
-                    };
-                    jac.columns[c * n + k] = jac.velocities[c];
+                    if let Some(k) = ColumnProbes::owner(columns, owners, c) {
+                        jac.columns[c * n + k] = jac.velocities[c];
+                    }
                 }
             });
             if full {
@@ -576,14 +575,9 @@ mod tests {
                 evaluations += 1;
                 for (r, row) in a.iter().enumerate() {
                     let y: f64 = row.iter().zip(u).map(|(a, u)| a * u).sum();
-                    let k = match owners {
-                        None => columns[0],
-                        Some(o) => match o[r] {
-                            Some(k) => k,
-                            None => continue,
-                        },
-                    };
-                    recovered[r][k] = y;
+                    if let Some(k) = ColumnProbes::owner(columns, owners, r) {
+                        recovered[r][k] = y;
+                    }
                 }
             });
             if full {
