@@ -215,7 +215,16 @@ fn the_example_walk_writes_its_files_and_a_summary_that_says_it_fell() {
 fn run_config(dir: &Path, duration: &str) -> PathBuf {
     let text = std::fs::read_to_string(root().join("optimizations/kudo2seg-thesis/config.toml"))
         .unwrap()
-        .replace("duration_s = 1.68", &format!("duration_s = {duration}"))
+        .lines()
+        .map(|l| {
+            if l.starts_with("duration_s") {
+                format!("duration_s = {duration}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
         .replace(
             "guess = \"emg\"",
             &format!("guess = \"emg\"\ndata_dir = \"{}\"", data().display()),

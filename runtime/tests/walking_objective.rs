@@ -4,7 +4,7 @@
 
 use model_ir::tree::{Mat3, IDENTITY};
 use runtime::muscle::energy::MusclePower;
-use runtime::walking::objective::{evaluate, rotation_vector, toe_offs};
+use runtime::walking::objective::{evaluate, heel_strikes, rotation_vector, toe_offs};
 use runtime::walking::segment_angles::{
     angle_difference, euler_zxy, mirrored, rms_difference, rotation_zxy, SegmentAngles,
     TargetMotion, AXES, SEGMENTS,
@@ -32,9 +32,9 @@ fn crossing(t0: f64, t1: f64) -> f64 {
 }
 
 /// Three steps: left toe-off in [0.50, 0.52], right in [1.08, 1.10], left in [1.58, 1.60];
-/// the right foot lands at 0.1 s and the left again at 0.6 s. Standing still in every other
-/// respect, the centre of mass moving forward at 1.2 m/s, the muscles using 200 W of heat
-/// and 100 W of work.
+/// the right foot lands at 0.1 s (0.4 m, ahead of the left at 0) and at 1.2 s (1.6 m), the
+/// left at 0.6 s (1.0 m). Standing still in every other respect, the centre of mass moving
+/// forward at 1.2 m/s, the muscles using 200 W of heat and 100 W of work.
 fn walk() -> Trajectory {
     let n = (DURATION / DT).round() as usize + 1;
     let mut tr = Trajectory {
@@ -42,6 +42,10 @@ fn walk() -> Trajectory {
         basal_power: 1.2 * MASS,
         duration: DURATION,
         ..Default::default()
+    };
+    // A foot moving from `x0` at `t0` to `x1` at `t1`, at rest before and after.
+    let swing = |t: f64, t0: f64, x0: f64, t1: f64, x1: f64| {
+        x0 + (x1 - x0) * ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
     };
     for k in 0..n {
         let t = k as f64 * DT;
@@ -52,9 +56,17 @@ fn walk() -> Trajectory {
         };
         let right = if t < 0.1 - 1e-9 {
             0.0
-        } else {
+        } else if t < 1.2 - 1e-9 {
             ramp_down(t, 1.08, 1.10)
+        } else {
+            WEIGHT_FORCE
         };
+        let x_right = if t < 1.0 {
+            swing(t, 0.0, -0.3, 0.1, 0.4)
+        } else {
+            swing(t, 1.09, 0.4, 1.2, 1.6)
+        };
+        let x_left = swing(t, 0.51, 0.0, 0.6, 1.0);
         tr.times.push(t);
         tr.segment_angles.push([[0.0; 3]; 11]);
         tr.head_rotation.push(IDENTITY);
@@ -62,6 +74,7 @@ fn walk() -> Trajectory {
         tr.pelvis_height.push(0.93);
         tr.com.push([SPEED * t, 0.9, 0.0]);
         tr.foot_force.push([right, left]);
+        tr.foot_x.push([x_right, x_left]);
         tr.muscle_power.push(MusclePower {
             activation_maintenance: 150.0,
             shortening_lengthening: 50.0,
@@ -87,6 +100,9 @@ fn toe_offs_at_five_percent_of_body_weight() {
     let right = toe_offs(&tr, Foot::Right, threshold());
     assert_eq!(left.len(), 2);
     assert_eq!(right.len(), 1);
+    let strikes = |foot| heel_strikes(&tr, foot, threshold());
+    assert_eq!(strikes(Foot::Right).len(), 2);
+    assert_eq!(strikes(Foot::Left).len(), 1);
     assert!((left[0] - crossing(0.50, 0.52)).abs() < 1e-12, "{left:?}");
     assert!((right[0] - crossing(1.08, 1.10)).abs() < 1e-12);
     let terms = evaluate(&tr, &zero_target(), &ObjectiveSettings::default());
@@ -244,7 +260,21 @@ fn falls_are_large_finite_penalties() {
         terms.fall.as_ref().unwrap().reason,
         FallReason::PelvisLow { .. }
     ));
-    assert!((terms.objective - 1000.0 * (2.0 - 0.8 / DURATION)).abs() < 1e-6);
+    // One step (left toe-off 0.519 s) before the fall: J = terms + 2 missing steps + the
+    // fall's 500·(1 − 0.8/1.68) + 10 per cm from 0.7905 m down to 0.5 m.
+    assert_eq!(terms.steps_completed, 1);
+    assert!((terms.fall_penalty - 500.0 * (1.0 - 0.8 / DURATION)).abs() < 1e-9);
+    assert_eq!(terms.missing_step_penalty, 200.0);
+    assert!((terms.low_pelvis_penalty - 1000.0 * (0.85 * 0.93 - 0.5)).abs() < 1e-9);
+    assert!(terms.terms_value <= 200.0);
+    let sum = terms.terms_value
+        + terms.missing_step_penalty
+        + terms.fall_penalty
+        + terms.low_pelvis_penalty;
+    assert!((terms.objective - sum).abs() < 1e-9);
+    // Any walk of three real steps beats it, and so does the same fall 0.4 s later.
+    let walked = evaluate(&walk(), &zero_target(), &settings);
+    assert!(walked.objective < terms.objective);
     // A NaN state at 0.9 s: the samples before it count, the objective stays finite.
     let mut tr = walk();
     let k = (0.9 / DT).round() as usize;
@@ -254,16 +284,27 @@ fn falls_are_large_finite_penalties() {
         terms.fall.as_ref().unwrap().reason,
         FallReason::NonFinite(_)
     ));
-    assert!(terms.objective.is_finite() && terms.objective > 1000.0);
+    assert!(terms.objective.is_finite() && terms.objective > walked.objective);
     // A simulation that stopped early.
     let mut tr = walk();
+    let keep = (1.2 / DT).round() as usize + 1;
+    tr.times.truncate(keep);
+    tr.segment_angles.truncate(keep);
+    tr.head_rotation.truncate(keep);
+    tr.head_acceleration.truncate(keep);
+    tr.pelvis_height.truncate(keep);
+    tr.com.truncate(keep);
+    tr.foot_force.truncate(keep);
+    tr.foot_x.truncate(keep);
+    tr.muscle_power.truncate(keep);
     tr.stopped = Some("diverged after t = 1.2 s".to_string());
     let terms = evaluate(&tr, &zero_target(), &settings);
     assert!(matches!(
         terms.fall.as_ref().unwrap().reason,
         FallReason::Diverged(_)
     ));
-    assert!(terms.objective.is_finite() && terms.objective >= 1000.0);
+    assert!((terms.fall_penalty - 500.0 * (1.0 - 1.2 / DURATION)).abs() < 1e-9);
+    assert!(terms.objective.is_finite());
     // Standing still: no energy per metre, a penalty rather than a division by zero.
     let mut tr = walk();
     for c in &mut tr.com {
@@ -275,10 +316,13 @@ fn falls_are_large_finite_penalties() {
         terms.fall.as_ref().unwrap().reason,
         FallReason::NoProgress { .. }
     ));
+    // No progress costs the whole fall penalty, and the missing energy term the cap.
+    assert_eq!(terms.fall_penalty, 500.0);
+    assert_eq!(terms.terms_value, 200.0);
     assert!(terms.objective.is_finite());
-    // No samples at all.
+    // No samples at all: the cap, three missing steps and the fall at 0.
     let terms = evaluate(&Trajectory::default(), &zero_target(), &settings);
-    assert_eq!(terms.objective, 2000.0);
+    assert_eq!(terms.objective, 1000.0);
     // A left foot that never leaves the ground: no step completed, the window is the whole
     // run, and walking forward it is not a fall.
     let mut tr = walk();
@@ -289,6 +333,132 @@ fn falls_are_large_finite_penalties() {
     assert_eq!(terms.steps_completed, 0);
     assert!((terms.t_end - DURATION).abs() < 1e-12);
     assert!(terms.fall.is_none());
+    assert_eq!(terms.missing_step_penalty, 300.0);
+}
+
+/// Force of `WEIGHT_FORCE` on the right foot from `t0` to `t1` (a touch).
+fn touch_right(tr: &mut Trajectory, t0: f64, t1: f64) {
+    for (k, f) in tr.foot_force.iter_mut().enumerate() {
+        let t = k as f64 * DT;
+        if t >= t0 - 1e-9 && t <= t1 + 1e-9 {
+            f[0] = WEIGHT_FORCE;
+        }
+    }
+}
+
+#[test]
+fn a_step_needs_the_swing_foot_ahead_and_loaded_and_a_minimum_time() {
+    let settings = ObjectiveSettings::default();
+    let base = evaluate(&walk(), &zero_target(), &settings);
+    assert_eq!(base.steps_completed, 3);
+    assert_eq!(base.missing_step_penalty, 0.0);
+    assert_eq!(base.low_pelvis_penalty, 0.0);
+
+    // The loophole an optimiser found: the swing foot chattering behind the stance foot (the
+    // right foot touching at −0.3 m while the left is at 0) and the left foot lifting briefly
+    // meanwhile. Neither the touch (behind) nor the left's short lift (0.04 s after the start,
+    // under the 0.3 s minimum) is a step; the three steps are the same as without them.
+    let mut tr = walk();
+    for k in 0..tr.len() {
+        let t = k as f64 * DT;
+        tr.foot_x[k][0] = if t < 0.08 { -0.3 } else { tr.foot_x[k][0] };
+        if (0.02..=0.04).contains(&t) {
+            tr.foot_force[k][0] = WEIGHT_FORCE;
+        }
+        if (0.03..=0.05).contains(&t) {
+            tr.foot_force[k][1] = 0.0;
+        }
+    }
+    let terms = evaluate(&tr, &zero_target(), &settings);
+    assert_eq!(terms.toe_offs, base.toe_offs);
+    assert!((terms.t_end - t_end()).abs() < 1e-12);
+
+    // A swing foot landing behind the stance foot does not make the step: the right foot
+    // comes down at −0.3 m and stays there until 1.0 s, so the left toe-off at 0.51 s ends no
+    // step; the first step is the left toe-off at 1.599 s after the right lands ahead at 1.2 s.
+    let mut tr = walk();
+    for k in 0..tr.len() {
+        if (k as f64 * DT) < 1.0 {
+            tr.foot_x[k][0] = -0.3;
+        }
+    }
+    let terms = evaluate(&tr, &zero_target(), &settings);
+    assert_eq!(terms.toe_offs, [(Foot::Left, t_end())]);
+    assert_eq!(terms.missing_step_penalty, 200.0);
+
+    // A stance foot lifting while the swing foot is in the air (a hop) is no step, and the
+    // step ends at the next toe-off made with the swing foot loaded: the right foot lands at
+    // 0.6 s instead of 0.1 s, the left (at 0 m) lifts at 0.51 s (no step) and again at 0.77 s.
+    let mut tr = walk();
+    for k in 0..tr.len() {
+        let t = k as f64 * DT;
+        if t < 0.6 - 1e-9 {
+            tr.foot_force[k][0] = 0.0;
+        }
+        if (0.6 - 1e-9..0.7).contains(&t) {
+            tr.foot_force[k][1] = WEIGHT_FORCE;
+        }
+        if (0.7 - 1e-9..0.8).contains(&t) {
+            tr.foot_force[k][1] = ramp_down(t, 0.76, 0.78);
+        }
+        if t < 0.8 {
+            tr.foot_x[k][1] = 0.0;
+        }
+    }
+    let terms = evaluate(&tr, &zero_target(), &settings);
+    assert_eq!(terms.toe_offs[0].0, Foot::Left);
+    assert!(
+        (terms.toe_offs[0].1 - crossing(0.76, 0.78)).abs() < 1e-12,
+        "{:?}",
+        terms.toe_offs
+    );
+
+    // Too quick: with a minimum step time of 0.55 s the left toe-off at 0.519 s is too early,
+    // so the first step is the left's next toe-off (1.599 s, the right foot loaded again),
+    // and the right toe-off at 1.099 s between them ends nothing.
+    let mut quick = settings;
+    quick.step_rule.min_step_time = 0.55;
+    let terms = evaluate(&walk(), &zero_target(), &quick);
+    assert_eq!(terms.toe_offs, [(Foot::Left, t_end())]);
+
+    // Missing trajectory positions of the feet are an error of the trajectory, not a walk.
+    let mut tr = walk();
+    tr.foot_x.clear();
+    let terms = evaluate(&tr, &zero_target(), &settings);
+    assert!(matches!(
+        terms.fall.as_ref().unwrap().reason,
+        FallReason::NonFinite(_)
+    ));
+    // The right foot touching down again between its toe-off (1.09 s) and its landing ahead
+    // changes nothing.
+    let mut tr = walk();
+    touch_right(&mut tr, 1.14, 1.15);
+    let terms = evaluate(&tr, &zero_target(), &settings);
+    assert_eq!(terms.steps_completed, 3);
+}
+
+#[test]
+fn a_low_pelvis_is_penalised_per_centimetre() {
+    // The pelvis sinks to 0.75 m after the third step (the window ends at 1.599 s): not a
+    // fall (0.6975 m), but 0.85 · 0.93 − 0.75 = 4.05 cm below the low-pelvis height, 40.5.
+    let settings = ObjectiveSettings::default();
+    let base = evaluate(&walk(), &zero_target(), &settings);
+    let mut tr = walk();
+    for (k, h) in tr.pelvis_height.iter_mut().enumerate() {
+        if k as f64 * DT > 1.62 {
+            *h = 0.75;
+        }
+    }
+    let terms = evaluate(&tr, &zero_target(), &settings);
+    assert!(terms.fall.is_none());
+    assert_eq!(terms.t_end, base.t_end);
+    assert!((terms.min_pelvis_height - 0.75).abs() < 1e-15);
+    assert!(
+        (terms.low_pelvis_penalty - 40.5).abs() < 1e-9,
+        "{}",
+        terms.low_pelvis_penalty
+    );
+    assert!((terms.objective - base.objective - 40.5).abs() < 1e-9);
 }
 
 #[test]

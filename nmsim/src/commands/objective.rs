@@ -447,6 +447,13 @@ pub fn report(
             "head_acceleration": weighted(w.head_acceleration, terms.rss_head_acceleration),
             "head_angular_displacement": weighted(w.head_excursion, terms.head_angular_displacement_deg),
         },
+        "terms_value": terms.terms_value,
+        "penalties": {
+            "missing_steps": terms.missing_step_penalty,
+            "fall": terms.fall_penalty,
+            "low_pelvis": terms.low_pelvis_penalty,
+        },
+        "min_pelvis_height_m": terms.min_pelvis_height,
         "objective": terms.objective,
         "energy": {
             "gross_j_per_kg_m": terms.energy_gross_per_metre,

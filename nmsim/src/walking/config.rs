@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use runtime::simulation::{Method, Output, Settings};
-use runtime::walking::{ObjectiveSettings, Weights};
+use runtime::walking::{ObjectiveSettings, Penalties, StepRule, Weights};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -55,6 +55,9 @@ pub struct RunConfig {
     pub evaluation_budget: u64,
     /// C1..C4.
     pub weights: [f64; 4],
+    /// What counts as a step, and the penalties beside the four terms.
+    pub step_rule: StepRule,
+    pub penalties: Penalties,
     pub initial: InitialSource,
     pub start: StartGuess,
 }
@@ -171,6 +174,14 @@ struct RawObjective {
     c3: Option<Spanned<f64>>,
     #[serde(default)]
     c4: Option<Spanned<f64>>,
+    #[serde(default)]
+    min_step_time_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    missing_step_penalty: Option<Spanned<f64>>,
+    #[serde(default)]
+    low_pelvis_fraction: Option<Spanned<f64>>,
+    #[serde(default)]
+    low_pelvis_penalty: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -321,11 +332,19 @@ pub fn walking_simulation(duration: f64, output_step: f64, rtol: f64, atol: f64)
     }
 }
 
-/// The objective's settings for `steps` steps and the weights C1..C4 of equation 6.4.
-pub fn walking_objective(steps: usize, weights: [f64; 4]) -> ObjectiveSettings {
+/// The objective's settings for `steps` steps, the weights C1..C4 of equation 6.4, what
+/// counts as a step and the penalties beside the four terms.
+pub fn walking_objective(
+    steps: usize,
+    weights: [f64; 4],
+    step_rule: StepRule,
+    penalties: Penalties,
+) -> ObjectiveSettings {
     let [c1, c2, c3, c4] = weights;
     ObjectiveSettings {
         steps,
+        step_rule,
+        penalties,
         weights: Weights {
             rms_ang: c1,
             energy: c2,
@@ -344,7 +363,7 @@ impl RunConfig {
 
     /// The objective settings this run scores its candidates with.
     pub fn objective_settings(&self) -> ObjectiveSettings {
-        walking_objective(self.steps, self.weights)
+        walking_objective(self.steps, self.weights, self.step_rule, self.penalties)
     }
 }
 
@@ -535,6 +554,31 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
             }
         }
     }
+    let mut step_rule = StepRule::default();
+    let mut penalties = Penalties::default();
+    if let Some(obj) = &raw.objective {
+        if let Some(v) = &obj.min_step_time_s {
+            step_rule.min_step_time = c.non_negative("objective.min_step_time_s", v)?;
+        }
+        if let Some(v) = &obj.missing_step_penalty {
+            penalties.missing_step = c.non_negative("objective.missing_step_penalty", v)?;
+        }
+        if let Some(v) = &obj.low_pelvis_fraction {
+            penalties.low_pelvis_fraction = c.non_negative("objective.low_pelvis_fraction", v)?;
+            if penalties.low_pelvis_fraction >= 1.0 {
+                return Err(c.at(
+                    v.span(),
+                    format!(
+                        "`objective.low_pelvis_fraction` is {}; expected a fraction of the starting pelvis height below 1",
+                        penalties.low_pelvis_fraction
+                    ),
+                ));
+            }
+        }
+        if let Some(v) = &obj.low_pelvis_penalty {
+            penalties.low_pelvis = c.non_negative("objective.low_pelvis_penalty", v)?;
+        }
+    }
 
     let data_dir = measured_motion::shared_data_dir(&c.dir.canonicalize().unwrap_or(c.dir.clone()));
     let initial = match &raw.initial_state {
@@ -639,6 +683,8 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         output_step,
         evaluation_budget,
         weights,
+        step_rule,
+        penalties,
         initial,
         start,
     })

@@ -10,8 +10,9 @@
 //! trial), so the initial state does not depend on the candidate either.
 //!
 //! Robustness: the value is always finite. A simulation that diverges or fails is a fall
-//! (the objective's penalty `1000 · (2 − t_fall / duration)`); a non-finite objective or a
-//! panic anywhere in an evaluation gets [`FAILED_PENALTY`], above every fall.
+//! (the objective's penalties, at most about 1100 in all, `runtime::walking::objective`); a
+//! non-finite objective or a panic anywhere in an evaluation gets [`FAILED_PENALTY`], above
+//! every fall.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -31,11 +32,11 @@ use crate::commands::objective::{
 };
 
 /// The value of an evaluation that failed outside the simulation (a non-finite objective or
-/// a panic): above every fall penalty (at most 2000).
+/// a panic): above every fall's objective (at most about 1100).
 pub const FAILED_PENALTY: f64 = 3000.0;
 
 /// Names of [`Evaluation::terms`], in order.
-pub const TERM_NAMES: [&str; 9] = [
+pub const TERM_NAMES: [&str; 12] = [
     "rms_ang_deg",
     "energy_gross_j_per_kg_m",
     "energy_net_j_per_kg_m",
@@ -45,6 +46,9 @@ pub const TERM_NAMES: [&str; 9] = [
     "n_steps",
     "min_pelvis_height_m",
     "distance_m",
+    "missing_step_penalty",
+    "fall_penalty",
+    "low_pelvis_penalty",
 ];
 
 /// One candidate's result in full (for reports), beside its [`Evaluation`].
@@ -173,6 +177,9 @@ impl WalkingProblem {
                 t.steps_completed as f64,
                 s.min_pelvis_height,
                 t.distance,
+                t.missing_step_penalty,
+                t.fall_penalty,
+                t.low_pelvis_penalty,
             ],
         }
     }

@@ -6,7 +6,7 @@
 
 use runtime::simulation::{Output, Settings};
 use runtime::stimulation::THESIS_STRIDE;
-use runtime::walking::{ObjectiveSettings, Weights};
+use runtime::walking::{ObjectiveSettings, Penalties, StepRule, Weights};
 use std::path::{Path, PathBuf};
 
 use super::config::{read_config, walking_objective, walking_simulation, InitialSource, RunConfig};
@@ -34,6 +34,9 @@ pub struct WalkSettings {
     pub evaluation_budget: Option<u64>,
     /// C1..C4 of equation 6.4.
     pub weights: [f64; 4],
+    /// What counts as a step, and the penalties beside the four terms.
+    pub step_rule: StepRule,
+    pub penalties: Penalties,
     /// The Gait2392 trial's folder to start from (its right toe-off; the target is its gait
     /// cycle), or `None` for the standing posture (the target is the posture). The analysis
     /// compares with the trial in either case.
@@ -65,6 +68,8 @@ impl WalkSettings {
             output_step,
             evaluation_budget: None,
             weights: [w.rms_ang, w.energy, w.head_acceleration, w.head_excursion],
+            step_rule: StepRule::default(),
+            penalties: Penalties::default(),
             gait2392: Some(trial.to_path_buf()),
             run_dir: None,
         }
@@ -84,6 +89,8 @@ impl WalkSettings {
             output_step: c.output_step,
             evaluation_budget: Some(c.evaluation_budget),
             weights: c.weights,
+            step_rule: c.step_rule,
+            penalties: c.penalties,
             gait2392: match &c.initial {
                 InitialSource::Gait2392(folder) => Some(folder.clone()),
                 InitialSource::Standing => None,
@@ -104,6 +111,6 @@ impl WalkSettings {
 
     /// The objective's settings.
     pub fn objective(&self) -> ObjectiveSettings {
-        walking_objective(self.steps, self.weights)
+        walking_objective(self.steps, self.weights, self.step_rule, self.penalties)
     }
 }

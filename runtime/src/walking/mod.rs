@@ -11,7 +11,10 @@ pub mod objective;
 pub mod segment_angles;
 pub mod trajectory;
 
-pub use objective::{evaluate, Fall, FallReason, Foot, ObjectiveSettings, ObjectiveTerms, Weights};
+pub use objective::{
+    evaluate, Fall, FallReason, Foot, ObjectiveSettings, ObjectiveTerms, Penalties, StepRule,
+    Weights,
+};
 pub use segment_angles::{SegmentAngles, TargetError, TargetMotion, SEGMENTS};
 pub use trajectory::{
     posture_angles, ObjectiveBodies, RecorderError, Trajectory, TrajectoryRecorder,

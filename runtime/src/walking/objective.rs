@@ -7,34 +7,44 @@
 //!
 //! with the terms in the units the thesis reports them in: degrees, J/(kg·m), m/s², degrees.
 //!
-//! * **Window.** The simulation starts at right toe-off; step `k` ends at the next toe-off of
-//!   the other foot (left, right, left, ...). Toe-off is the instant the magnitude of a foot's
+//! * **Window.** The simulation starts at right toe-off; step `k` ends at a toe-off of the
+//!   other foot (left, right, left, ...). Toe-off is the instant the magnitude of a foot's
 //!   total contact force falls below 5 % of body weight (6.2.1.5, 6.2.2.2), found as a downward
-//!   crossing between samples and placed by linear interpolation. The window is from 0 to
-//!   the toe-off ending the last step ([`ObjectiveSettings::steps`], 3 in the thesis), or to
-//!   the last sample if that toe-off never comes.
-//! * **RMS_ang** (6.1): at the window's end, the RMS over the 33 segment Euler angles
-//!   ([`super::segment_angles`]) of the wrapped difference from the target at normalised
-//!   time 1. [`ObjectiveTerms::rms_ang_over_motion_deg`] is also given (RMS over every sample
-//!   in the window against the target at `τ = t / t_end`), as a diagnostic outside `J`.
-//! * **WBE_meter** (6.2.1.2): muscle energy (Umberger et al. 2003, every term) plus the basal
-//!   rate, integrated over the window by the trapezoid rule, per kg of body mass and per metre
-//!   the centre of mass travelled forward (x). This *gross* figure (the thesis's three
-//!   components include the basal heat) is the one in `J`; the figure *net* of the basal rate
-//!   is reported beside it (measured young adults: about 3.4 gross and 2.4 net J/(kg·m),
-//!   Das Gupta et al. 2019; the thesis's 8.5 is compared with the net 2.4).
-//! * **RSS_headacc** (6.2): `√(max² + min²)` of the head point's fore-aft (x) acceleration
-//!   over the samples in the window (the thesis says "during a step"; the window holds all
-//!   the simulated steps).
-//! * **S_headangdisp** (6.3): the head's angular excursion about each ground axis, summed. The
-//!   head's rotation about the ground axes is accumulated from sample to sample (the rotation
-//!   vector of `R_{k+1}·R_kᵀ`, a ground-frame increment), and the excursion about an axis is
-//!   the range (max − min) of that accumulated angle over the window.
+//!   crossing between samples and placed by linear interpolation; heel strike is the upward
+//!   crossing. The window is from 0 to the toe-off ending the last step
+//!   ([`ObjectiveSettings::steps`], 3 in the thesis), or to the last sample if that toe-off
+//!   never comes.
+//! * **What counts as a step** (the thesis does not say; [`StepRule`], [`steps`]). Step `k`
+//!   ends at a toe-off of foot `X` (the stance foot) only if, since the previous step ended
+//!   (`t_{k-1}`, 0 for the first), the other foot `Y` (the swing foot, which left the ground at
+//!   `t_{k-1}`) struck the ground *ahead of* `X` (the mean fore-aft position of `Y`'s contact
+//!   points beyond `X`'s at the heel strike), `Y` carries at least the threshold force at `X`'s
+//!   toe-off (the weight was handed over), and the step lasted at least
+//!   [`StepRule::min_step_time`] (0.3 s; human steps take 0.5–0.6 s). Without this rule a
+//!   foot chattering on the ground (toe-offs 5 ms apart) completes "three steps" in 0.63 s
+//!   and the objective ends there, which an optimiser finds.
 //! * **Falls.** The pelvis origin dropping below [`ObjectiveSettings::fall_fraction`] of its
 //!   starting height, a simulation that stopped early (diverged), non-finite samples, or no
-//!   forward progress (the centre of mass not moving forward, so no energy per metre) make `J`
-//!   the finite penalty `P·(2 − t_fall / duration)`, `P =` [`ObjectiveSettings::fall_penalty`]:
-//!   larger than any walking objective, smaller for a later fall. `J` is always finite.
+//!   forward progress (the centre of mass not moving forward, so no energy per metre) end the
+//!   walk at `t_fall` (no progress: at 0). Falls are looked for over the whole simulation,
+//!   not only the window.
+//! * **The objective** is the thesis's four weighted terms plus penalties outside the thesis,
+//!   all zero for a walk of `steps` real steps that stays up with its pelvis above
+//!   [`Penalties::low_pelvis_fraction`] (0.85) of its starting height:
+//!
+//!   ```text
+//!   J = min(C1·RMS_ang + C2·WBE + C3·RSS + C4·S, V) + S_m·(steps − completed)
+//!       + P·(1 − t_fall/duration) + L·(cm of the lowest pelvis below 0.85·h0)
+//!   ```
+//!
+//!   `V` = [`Penalties::terms_cap`] (200: a fall's terms, measured up to the fall, can be
+//!   meaningless, and a missing term counts as `V`), `S_m` = [`Penalties::missing_step`]
+//!   (100), `P` = [`ObjectiveSettings::fall_penalty`] (500; `t_fall = duration` without a
+//!   fall), `L` = [`Penalties::low_pelvis`] (10). The ranking this makes: every completed step,
+//!   then every tenth of the simulation survived, weighs more than the walk's terms; a walk
+//!   that stays up but sinks into a collapse after its last step (or crouches) pays for it;
+//!   and `J` is always finite (at most about 1100). The thesis says only that a fall is
+//!   penalised; the value it gave is not stated.
 
 use crate::muscle::energy::MusclePower;
 use model_ir::tree::Mat3;
@@ -112,8 +122,51 @@ pub struct ObjectiveSettings {
     /// A fall: the pelvis origin below this fraction of its starting height (0.75: for
     /// kudo2seg standing at 0.93 m, below 0.70 m).
     pub fall_fraction: f64,
-    /// The penalty `P` of a fall (1000, against walking objectives of about 10).
+    /// The fall penalty `P` per unit of the simulation's fraction lost (500: a fall at the
+    /// start costs 500, against walking objectives of about 10 to 50).
     pub fall_penalty: f64,
+    /// What counts as a step.
+    pub step_rule: StepRule,
+    /// Penalties added to the four terms (zero for a real walk that stays upright).
+    pub penalties: Penalties,
+}
+
+/// What counts as a step (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRule {
+    /// Shortest step (s) from the previous step's end (0.3).
+    pub min_step_time: f64,
+}
+
+impl Default for StepRule {
+    fn default() -> Self {
+        StepRule { min_step_time: 0.3 }
+    }
+}
+
+/// Penalties added to `J` for a walk that does not fall (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Penalties {
+    /// Per step of [`ObjectiveSettings::steps`] not completed (100).
+    pub missing_step: f64,
+    /// The height, as a fraction of the pelvis origin's starting height, below which
+    /// [`Penalties::low_pelvis`] applies (0.85: 0.79 m for kudo2seg's 0.93 m).
+    pub low_pelvis_fraction: f64,
+    /// Per centimetre the lowest pelvis height is below that (10).
+    pub low_pelvis: f64,
+    /// The most the four weighted terms count for, and what a missing term counts as (200).
+    pub terms_cap: f64,
+}
+
+impl Default for Penalties {
+    fn default() -> Self {
+        Penalties {
+            missing_step: 100.0,
+            low_pelvis_fraction: 0.85,
+            low_pelvis: 10.0,
+            terms_cap: 200.0,
+        }
+    }
 }
 
 impl Default for ObjectiveSettings {
@@ -125,7 +178,9 @@ impl Default for ObjectiveSettings {
             toe_off_fraction: 0.05,
             gravity: 9.81,
             fall_fraction: 0.75,
-            fall_penalty: 1000.0,
+            fall_penalty: 500.0,
+            step_rule: StepRule::default(),
+            penalties: Penalties::default(),
         }
     }
 }
@@ -223,7 +278,18 @@ pub struct ObjectiveTerms {
     pub energy: EnergyTotals,
     /// The fall, if the trajectory is one.
     pub fall: Option<Fall>,
-    /// The objective `J` (finite).
+    /// Lowest pelvis origin height over the whole simulation (m).
+    pub min_pelvis_height: f64,
+    /// The four weighted terms, capped ([`Penalties::terms_cap`]).
+    pub terms_value: f64,
+    /// [`Penalties::missing_step`] times the steps not completed.
+    pub missing_step_penalty: f64,
+    /// [`ObjectiveSettings::fall_penalty`] times the fraction of the simulation lost to a
+    /// fall (0 without one).
+    pub fall_penalty: f64,
+    /// [`Penalties::low_pelvis`] times the centimetres below the low-pelvis height.
+    pub low_pelvis_penalty: f64,
+    /// The objective `J` (finite): the sum of the four.
     pub objective: f64,
 }
 
@@ -239,6 +305,74 @@ pub fn toe_offs(traj: &Trajectory, foot: Foot, threshold: f64) -> Vec<f64> {
             let w = (f0 - threshold) / (f0 - f1);
             out.push(t0 + w * (t1 - t0));
         }
+    }
+    out
+}
+
+/// Heel strikes of `foot` in `traj`: times (s) where its total contact force rises from below
+/// `threshold` to at least it, interpolated linearly between samples.
+pub fn heel_strikes(traj: &Trajectory, foot: Foot, threshold: f64) -> Vec<f64> {
+    let f = |k: usize| traj.foot_force[k][foot.index()];
+    let mut out = Vec::new();
+    for k in 1..traj.len() {
+        let (f0, f1) = (f(k - 1), f(k));
+        if f0 < threshold && f1 >= threshold {
+            let (t0, t1) = (traj.times[k - 1], traj.times[k]);
+            out.push(t0 + (threshold - f0) / (f1 - f0) * (t1 - t0));
+        }
+    }
+    out
+}
+
+/// `f(k)` interpolated linearly at time `t` (clamped to the samples).
+fn at_time(traj: &Trajectory, t: f64, f: impl Fn(usize) -> f64) -> f64 {
+    let n = traj.len();
+    let k = traj.times.partition_point(|&s| s < t);
+    if k == 0 {
+        f(0)
+    } else if k >= n {
+        f(n - 1)
+    } else {
+        lerp(traj, k, t, f)
+    }
+}
+
+/// The steps of `traj` by `rule` (see the module docs): at most `count` of them, each the
+/// stance foot whose toe-off ended it and the time (s), the first ended by `first`.
+pub fn steps(
+    traj: &Trajectory,
+    first: Foot,
+    count: usize,
+    threshold: f64,
+    rule: &StepRule,
+) -> Vec<(Foot, f64)> {
+    let mut out = Vec::new();
+    if traj.is_empty() || traj.foot_x.len() != traj.len() {
+        return out;
+    }
+    let feet = [Foot::Right, Foot::Left];
+    let toe = feet.map(|f| toe_offs(traj, f, threshold));
+    let strikes = feet.map(|f| heel_strikes(traj, f, threshold));
+    let x = |foot: Foot, t: f64| at_time(traj, t, |k| traj.foot_x[k][foot.index()]);
+    let force = |foot: Foot, t: f64| at_time(traj, t, |k| traj.foot_force[k][foot.index()]);
+    let mut stance = first;
+    let mut after = traj.times[0];
+    while out.len() < count {
+        let swing = stance.other();
+        let Some(&landed) = strikes[swing.index()]
+            .iter()
+            .find(|&&t| t > after && x(swing, t) > x(stance, t))
+        else {
+            break;
+        };
+        let Some(&ended) = toe[stance.index()].iter().find(|&&t| {
+            t > landed && t >= after + rule.min_step_time && force(swing, t) >= threshold
+        }) else {
+            break;
+        };
+        out.push((stance, ended));
+        after = ended;
+        stance = swing;
     }
     out
 }
@@ -301,13 +435,20 @@ pub fn evaluate(
         distance: 0.0,
         energy: EnergyTotals::default(),
         fall: None,
+        min_pelvis_height: f64::NAN,
+        terms_value: 0.0,
+        missing_step_penalty: 0.0,
+        fall_penalty: 0.0,
+        low_pelvis_penalty: 0.0,
         objective: 0.0,
     };
     let n = traj.len();
+    let p = &settings.penalties;
+    // J of a walk that went nowhere before `t`: no terms, no steps, fallen at `t`.
     let penalty = |t: f64| {
         let d = traj.duration.max(f64::MIN_POSITIVE);
         let t = if t.is_finite() { t.clamp(0.0, d) } else { 0.0 };
-        settings.fall_penalty * (2.0 - t / d)
+        p.terms_cap + p.missing_step * settings.steps as f64 + settings.fall_penalty * (1.0 - t / d)
     };
     if n == 0 {
         terms.fall = Some(Fall {
@@ -324,6 +465,10 @@ pub fn evaluate(
             && traj.pelvis_height[k].is_finite()
             && traj.com[k].iter().all(|v| v.is_finite())
             && traj.foot_force[k].iter().all(|v| v.is_finite())
+            && traj
+                .foot_x
+                .get(k)
+                .is_some_and(|x| x.iter().all(|v| v.is_finite()))
             && traj.head_acceleration[k].iter().all(|v| v.is_finite())
             && traj.head_rotation[k]
                 .iter()
@@ -374,29 +519,27 @@ pub fn evaluate(
         terms.objective = penalty(0.0);
         return terms;
     }
+    terms.min_pelvis_height = traj.pelvis_height[..usable]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     let view = Trajectory {
         times: traj.times[..usable].to_vec(),
         foot_force: traj.foot_force[..usable].to_vec(),
+        foot_x: traj.foot_x[..usable].to_vec(),
         ..Default::default()
     };
 
-    // Toe-offs in the expected alternation.
+    // The steps.
     let threshold = settings.toe_off_fraction * traj.body_mass * settings.gravity;
-    let right = toe_offs(&view, Foot::Right, threshold);
-    let left = toe_offs(&view, Foot::Left, threshold);
-    let mut foot = settings.first_toe_off;
-    let mut after = f64::NEG_INFINITY;
-    for _ in 0..settings.steps {
-        let list = if foot == Foot::Right { &right } else { &left };
-        match list.iter().find(|&&t| t > after) {
-            Some(&t) => {
-                terms.toe_offs.push((foot, t));
-                after = t;
-                foot = foot.other();
-            }
-            None => break,
-        }
-    }
+    terms.toe_offs = steps(
+        &view,
+        settings.first_toe_off,
+        settings.steps,
+        threshold,
+        &settings.step_rule,
+    );
+    let after = terms.toe_offs.last().map_or(f64::NEG_INFINITY, |s| s.1);
     terms.steps_completed = terms.toe_offs.len();
     let t_last = view.times[usable - 1];
     let t_end = if terms.steps_completed == settings.steps {
@@ -533,10 +676,28 @@ pub fn evaluate(
             reason: FallReason::NonFinite("objective term"),
         });
     }
-    terms.objective = match &fall {
-        Some(f) => penalty(f.t),
-        None => value,
+    let d = traj.duration.max(f64::MIN_POSITIVE);
+    terms.terms_value = if value.is_finite() {
+        value.min(p.terms_cap)
+    } else {
+        p.terms_cap
     };
+    terms.missing_step_penalty =
+        p.missing_step * settings.steps.saturating_sub(terms.steps_completed) as f64;
+    terms.fall_penalty = match &fall {
+        Some(Fall {
+            reason: FallReason::NoProgress { .. },
+            ..
+        }) => settings.fall_penalty,
+        Some(f) => settings.fall_penalty * (1.0 - f.t.clamp(0.0, d) / d),
+        None => 0.0,
+    };
+    let low = p.low_pelvis_fraction * traj.pelvis_height[0];
+    terms.low_pelvis_penalty = p.low_pelvis * 100.0 * (low - terms.min_pelvis_height).max(0.0);
+    terms.objective = terms.terms_value
+        + terms.missing_step_penalty
+        + terms.fall_penalty
+        + terms.low_pelvis_penalty;
     terms.fall = fall;
     terms
 }

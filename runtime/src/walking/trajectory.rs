@@ -46,6 +46,9 @@ pub struct Trajectory {
     /// Magnitude of the total contact force (the vector sum over the foot's contact points)
     /// under the right and the left foot (N).
     pub foot_force: Vec<[f64; 2]>,
+    /// Mean fore-aft (ground x) position of the right and the left foot's contact points (m):
+    /// which foot is ahead.
+    pub foot_x: Vec<[f64; 2]>,
     /// Metabolic power of all muscles together, by term (W).
     pub muscle_power: Vec<MusclePower>,
     /// Why the simulation stopped before `duration`, if it did.
@@ -291,6 +294,14 @@ impl<'a> TrajectoryRecorder<'a> {
             (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
         };
         tr.foot_force.push([total(&self.right), total(&self.left)]);
+        let mean_x = |points: &[usize]| {
+            points
+                .iter()
+                .map(|&i| outputs.contact_positions[i][0])
+                .sum::<f64>()
+                / points.len() as f64
+        };
+        tr.foot_x.push([mean_x(&self.right), mean_x(&self.left)]);
         tr.muscle_power.push(power);
     }
 

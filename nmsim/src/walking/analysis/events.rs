@@ -11,7 +11,7 @@
 //! start to left toe-off) when it was completed, else the whole motion from the start to the
 //! fall or the end.
 
-use runtime::walking::objective::toe_offs;
+use runtime::walking::objective::{heel_strikes, toe_offs};
 use runtime::walking::{Fall, Foot};
 
 use crate::walking::WalkRecord;
@@ -25,21 +25,6 @@ pub struct GaitEvents {
     pub threshold: f64,
 }
 
-/// Instants where the force of `foot` rises from below `threshold` to at least it.
-pub fn heel_strikes(rec: &WalkRecord, foot: Foot, threshold: f64) -> Vec<f64> {
-    let traj = &rec.trajectory;
-    let f = |k: usize| traj.foot_force[k][foot.index()];
-    let mut out = Vec::new();
-    for k in 1..traj.len() {
-        let (f0, f1) = (f(k - 1), f(k));
-        if f0 < threshold && f1 >= threshold {
-            let (t0, t1) = (traj.times[k - 1], traj.times[k]);
-            out.push(t0 + (threshold - f0) / (f1 - f0) * (t1 - t0));
-        }
-    }
-    out
-}
-
 impl GaitEvents {
     /// The events of `rec`.
     pub fn of(rec: &WalkRecord) -> GaitEvents {
@@ -48,7 +33,7 @@ impl GaitEvents {
         let feet = [Foot::Right, Foot::Left];
         GaitEvents {
             toe_offs: feet.map(|f| toe_offs(&rec.trajectory, f, threshold)),
-            heel_strikes: feet.map(|f| heel_strikes(rec, f, threshold)),
+            heel_strikes: feet.map(|f| heel_strikes(&rec.trajectory, f, threshold)),
             threshold,
         }
     }
