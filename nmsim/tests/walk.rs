@@ -387,10 +387,13 @@ fn bad_stimulation_and_configuration_files_are_named_with_their_place() {
         .unwrap()
         .replace("duration_s = -1.0", "duration_s = 0.1")
         .replace("model = \"kudo2seg\"", "model = \"kudo9seg\"");
+    let model_line = text.lines().position(|l| l.starts_with("model =")).unwrap() + 1;
     std::fs::write(&config, text).unwrap();
     let message = failure(&run(&example_stim(), Some(&config)));
     assert!(
-        message.contains("config.toml:6:9: `model` is \"kudo9seg\"; expected a generated model"),
+        message.contains(&format!(
+            "config.toml:{model_line}:9: `model` is \"kudo9seg\"; expected a generated model"
+        )),
         "{message}"
     );
     let message = failure(&run(&dir.join("missing.csv"), None));
