@@ -20,12 +20,21 @@ fn scratch(test: &str) -> PathBuf {
     dir
 }
 
-/// The rows of a row file read strictly: `header_end` ends the header (`endheader\n` for
-/// `.sto`, nothing for CSV), the next line holds the labels, every following line is one row
-/// of exactly one number per label, and the file ends with a line break (no partial row).
-/// Returns the header, the number of labels and the rows.
-fn strict_rows(path: &Path, separator: char) -> (String, usize, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).unwrap();
+/// The header, the column count and the rows of a row file, every row whole and numeric. With
+/// `allow_partial_tail` a last line without its newline is returned apart instead of failing:
+/// the one row a SIGKILL can cut, when it arrives during the kernel's copy of a row longer
+/// than a page (`nmsim::row_file`).
+fn rows_and_partial_tail(
+    path: &Path,
+    separator: char,
+    allow_partial_tail: bool,
+) -> (String, usize, Vec<Vec<f64>>, Option<String>) {
+    let mut text = std::fs::read_to_string(path).unwrap();
+    let mut partial = None;
+    if allow_partial_tail && !text.ends_with('\n') {
+        let cut = text.rfind('\n').map_or(0, |i| i + 1);
+        partial = Some(text.split_off(cut));
+    }
     let (header, body) = if separator == '\t' {
         let (h, b) = text
             .split_once("endheader\n")
@@ -62,7 +71,7 @@ fn strict_rows(path: &Path, separator: char) -> (String, usize, Vec<Vec<f64>>) {
             row
         })
         .collect();
-    (header, n, rows)
+    (header, n, rows, partial)
 }
 
 /// A number from the clock, for the moment of the kill.
@@ -75,7 +84,7 @@ fn random_below(limit: u64) -> u64 {
 }
 
 #[test]
-fn a_run_killed_at_a_random_moment_leaves_whole_rows_only() {
+fn a_run_killed_at_a_random_moment_keeps_every_finished_row() {
     if generated::find("kudo2seg").is_none() {
         return;
     }
@@ -117,7 +126,7 @@ fn a_run_killed_at_a_random_moment_leaves_whole_rows_only() {
     let mut counts = Vec::new();
     for file in ["states.sto", "muscle_forces.sto", "contact_forces.sto"] {
         let path = out.join(file);
-        let (header, n, rows) = strict_rows(&path, '\t');
+        let (header, n, rows, partial) = rows_and_partial_tail(&path, '\t', true);
         let field = |key: &str| -> usize {
             header
                 .lines()
@@ -127,8 +136,17 @@ fn a_run_killed_at_a_random_moment_leaves_whole_rows_only() {
                 .unwrap()
         };
         assert_eq!(field("nColumns="), n, "{file}");
-        // nRows counts the whole rows; it lags by one only between a row and its update.
+        // nRows counts the whole rows; it lags by one only between a row and its update. A row
+        // cut by the kill (possible for rows longer than a page) is never counted, so a
+        // reader that honours nRows (OpenSim's Storage) reads whole rows only.
         let n_rows = field("nRows=");
+        if let Some(tail) = &partial {
+            assert_eq!(
+                n_rows,
+                rows.len(),
+                "{file}: nRows counts the cut row {tail:?}"
+            );
+        }
         assert!(
             n_rows == rows.len() || n_rows + 1 == rows.len(),
             "{file}: nRows {n_rows}, {} rows",
@@ -140,7 +158,7 @@ fn a_run_killed_at_a_random_moment_leaves_whole_rows_only() {
         }
         counts.push(rows.len());
     }
-    let (_, n, csv) = strict_rows(&out.join("simulation.csv"), ',');
+    let (_, n, csv, _) = rows_and_partial_tail(&out.join("simulation.csv"), ',', true);
     assert_eq!(n, 1 + 24 * 2 + 90 * 3 + 10 * 3 + 3);
     counts.push(csv.len());
     // The files are written one after the other for each row: at most one row apart.
