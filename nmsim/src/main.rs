@@ -5,7 +5,8 @@
 
 use clap::{Parser, Subcommand};
 use nmsim::commands::{
-    eval, export, list, objective, optimize, segments, simulate, stand, torque_angle, walk,
+    compare_runs, eval, export, list, objective, optimize, segments, simulate, stand, torque_angle,
+    walk,
 };
 use nmsim::trunk_cli;
 use std::process::ExitCode;
@@ -50,6 +51,9 @@ enum Command {
     /// Optimise the muscle stimulation for walking (thesis chapter 6) as a run configuration
     /// file says, with a checkpoint after every generation (--resume continues a run).
     Optimize(optimize::OptimizeArgs),
+    /// Draw several optimisation runs' convergence on one figure (best J, the best's RMS_ang
+    /// and energy against the thesis's figures) and print where each stands.
+    CompareRuns(compare_runs::CompareRunsArgs),
     /// Simulate a walking result (the bundled optimised stimulation unless --stim) and write
     /// its motion (.mot), forces and activations (.sto), the analysis figures and summary.json.
     Walk(walk::WalkArgs),
@@ -71,6 +75,7 @@ fn main() -> ExitCode {
         Command::TorqueAngle(args) => torque_angle::run(&args, &mut stdout),
         Command::Objective(args) => objective::run(&args, &mut stdout),
         Command::Optimize(args) => optimize::run(&args, &mut stdout),
+        Command::CompareRuns(args) => compare_runs::run(&args, &mut stdout),
         Command::Walk(args) => walk::run(&args, &mut stdout),
         Command::Trunk(args) => {
             // The trunk commands print to standard output themselves.

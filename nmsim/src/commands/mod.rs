@@ -1,5 +1,6 @@
 //! One module per subcommand: its clap arguments and its `run`.
 
+pub mod compare_runs;
 pub mod eval;
 pub mod export;
 pub mod inverse_motion;

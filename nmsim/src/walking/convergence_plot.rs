@@ -2,6 +2,10 @@
 //! objective and each batch's median against evaluations (log scale), and below them the best
 //! candidate's weighted terms `C1·RMS_ang`, `C2·WBE`, `C3·RSS_headacc`, `C4·S_headangdisp`
 //! (which sum to the objective when it walked).
+//!
+//! [`draw_comparison`] puts several runs on one figure (for example the two parametrisations
+//! on the same objective): their best objective, and the best candidates' RMS_ang and gross
+//! energy per metre against the thesis's figures (7°, 8.5 J/(kg·m)), against simulations.
 
 use std::path::Path;
 
@@ -190,5 +194,198 @@ fn draw_panels(
             .map_err(|e| fail(&e))?;
     }
     root.present().map_err(|e| fail(&e))?;
+    Ok(())
+}
+
+/// A run in a comparison: its label and the history read from its folder.
+pub struct RunHistory {
+    pub label: String,
+    history: History,
+    file: std::path::PathBuf,
+}
+
+impl RunHistory {
+    /// Reads `dir/history.csv`; the label is the folder's parent and name
+    /// (`kudo2seg-thesis/run`).
+    pub fn read(dir: &Path) -> anyhow::Result<RunHistory> {
+        let file = dir.join("history.csv");
+        let text = std::fs::read_to_string(&file)
+            .map_err(|e| anyhow::anyhow!("cannot read `{}`: {e}", file.display()))?;
+        let history = History::parse(&text);
+        for col in [
+            "evaluations",
+            "best",
+            "rms_ang_deg",
+            "energy_gross_j_per_kg_m",
+        ] {
+            if history.column(col).is_none() {
+                anyhow::bail!(
+                    "`{}`: no column `{col}`; expected the history of `nmsim optimize` (evaluations, best, rms_ang_deg, energy_gross_j_per_kg_m, ...)",
+                    file.display()
+                );
+            }
+        }
+        if history.rows.is_empty() {
+            anyhow::bail!("`{}`: no generations yet", file.display());
+        }
+        let canonical = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+        let name = |p: Option<&Path>| {
+            p.and_then(|p| p.file_name())
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        };
+        let label = format!(
+            "{}/{}",
+            name(canonical.parent()),
+            name(Some(canonical.as_path()))
+        );
+        Ok(RunHistory {
+            label,
+            history,
+            file,
+        })
+    }
+
+    fn series(&self, name: &str) -> Vec<(f64, f64)> {
+        let x = self.history.column("evaluations").unwrap_or_default();
+        let y = self.history.column(name).unwrap_or_default();
+        x.into_iter()
+            .zip(y)
+            .filter(|(x, y)| x.is_finite() && y.is_finite() && *y > 0.0)
+            .collect()
+    }
+
+    /// The history file.
+    pub fn file(&self) -> &Path {
+        &self.file
+    }
+
+    /// Where the run stands: simulations, best J and its RMS_ang, energy and steps.
+    pub fn summary(&self) -> String {
+        let last = |name: &str| {
+            self.history
+                .column(name)
+                .and_then(|c| c.last().copied())
+                .unwrap_or(f64::NAN)
+        };
+        format!(
+            "{} simulations, best J {:.3} (RMS_ang {:.2} deg, {:.2} J/(kg m) gross, {} steps)",
+            last("evaluations"),
+            last("best"),
+            last("rms_ang_deg"),
+            last("energy_gross_j_per_kg_m"),
+            last("n_steps")
+        )
+    }
+}
+
+/// Draws `out` (PNG): for each run its best objective (log scale), and the best candidate's
+/// RMS_ang and gross energy per metre with the thesis's 7° and 8.5 J/(kg·m) dashed, against
+/// simulations. Written beside and renamed.
+pub fn draw_comparison(runs: &[RunHistory], out: &Path) -> anyhow::Result<()> {
+    let tmp = out.with_extension("tmp.png");
+    let fail = |e: &dyn std::fmt::Display| anyhow::anyhow!("cannot draw `{}`: {e}", out.display());
+    {
+        let root = BitMapBackend::new(&tmp, (1000, 1100)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| fail(&e))?;
+        let panels = root.split_evenly((3, 1));
+        let palette = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK];
+        let x1 = runs
+            .iter()
+            .flat_map(|r| r.series("best"))
+            .map(|p| p.0)
+            .fold(1.0, f64::max);
+        let specs: [(&str, &str, &str, Option<f64>, bool); 3] = [
+            ("best objective J", "best", "J", None, true),
+            (
+                "RMS_ang of the best candidate (thesis: 7°)",
+                "rms_ang_deg",
+                "RMS_ang (deg)",
+                Some(7.0),
+                false,
+            ),
+            (
+                "gross energy per metre of the best candidate (thesis: 8.5 J/(kg·m))",
+                "energy_gross_j_per_kg_m",
+                "J/(kg·m)",
+                Some(8.5),
+                false,
+            ),
+        ];
+        for (panel, (caption, column, y_desc, reference, log)) in panels.iter().zip(specs) {
+            let all: Vec<Vec<(f64, f64)>> = runs.iter().map(|r| r.series(column)).collect();
+            let ys: Vec<f64> = all.iter().flatten().map(|p| p.1).chain(reference).collect();
+            if ys.is_empty() {
+                continue;
+            }
+            let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = ys.iter().copied().fold(0.0, f64::max);
+            let mut chart = ChartBuilder::on(panel);
+            chart
+                .caption(caption, ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(70);
+            macro_rules! finish {
+                ($chart:expr) => {{
+                    let mut chart = $chart;
+                    chart
+                        .configure_mesh()
+                        .light_line_style(WHITE)
+                        .y_labels(8)
+                        .x_desc("simulations")
+                        .y_desc(y_desc)
+                        .draw()
+                        .map_err(|e| fail(&e))?;
+                    for (i, (run, pts)) in runs.iter().zip(&all).enumerate() {
+                        let colour = palette[i % palette.len()];
+                        chart
+                            .draw_series(LineSeries::new(
+                                pts.iter().copied(),
+                                colour.stroke_width(2),
+                            ))
+                            .map_err(|e| fail(&e))?
+                            .label(run.label.clone())
+                            .legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                            });
+                    }
+                    if let Some(r) = reference {
+                        chart
+                            .draw_series(DashedLineSeries::new(
+                                [(0.0, r), (x1, r)],
+                                6,
+                                4,
+                                BLACK.stroke_width(1),
+                            ))
+                            .map_err(|e| fail(&e))?
+                            .label("thesis")
+                            .legend(|(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1))
+                            });
+                    }
+                    chart
+                        .configure_series_labels()
+                        .position(SeriesLabelPosition::UpperRight)
+                        .background_style(WHITE.mix(0.85))
+                        .border_style(BLACK)
+                        .draw()
+                        .map_err(|e| fail(&e))?;
+                }};
+            }
+            if log {
+                finish!(chart
+                    .build_cartesian_2d(0.0..x1, (lo * 0.8..hi * 1.25).log_scale())
+                    .map_err(|e| fail(&e))?);
+            } else {
+                finish!(chart
+                    .build_cartesian_2d(0.0..x1, 0.0..hi * 1.1)
+                    .map_err(|e| fail(&e))?);
+            }
+        }
+        root.present().map_err(|e| fail(&e))?;
+    }
+    std::fs::rename(&tmp, out)
+        .map_err(|e| anyhow::anyhow!("cannot write `{}`: {e}", out.display()))?;
     Ok(())
 }
