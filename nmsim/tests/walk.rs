@@ -478,6 +478,7 @@ fn walk_with_an_emg_source_draws_the_timing_figure() {
         config: Some(run_config(&dir, "0.1")),
         data: Some(data()),
         models_dir: None,
+        write_trial_bundle: None,
     };
     let mut text = Vec::new();
     run_with(&args, &mut text, Some(&Flat)).unwrap();
@@ -586,5 +587,68 @@ fn a_second_step_window_is_resampled_between_its_toe_offs() {
     let dir = scratch("second-step");
     trunk_joints::draw(&trunk, None, &window, &dir).unwrap();
     assert!(dir.join("lumbar_torque.png").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Without the Gait2392 trial (a folder that is not there), a walk starts from the committed
+/// trial bundle; where the trial is there too, the two walks are the same bit for bit, and the
+/// committed bundle is what the trial gives today (regenerate it with
+/// `nmsim walk --write-trial-bundle optimizations/trial-gait2392-kudo2seg.json`).
+#[test]
+fn a_walk_without_the_trial_starts_from_the_committed_trial_bundle() {
+    use nmsim::walking::trial_bundle::{bundled_path, TrialBundle};
+    if generated::find("kudo2seg").is_none() {
+        return;
+    }
+    let config = nmsim::walking::config::read_config(
+        &root().join("optimizations/kudo2seg-thesis/config.toml"),
+    )
+    .unwrap();
+    let settings = WalkSettings::from_run_config(&config);
+    let walk = |gait2392: PathBuf| {
+        simulate_walk(&WalkInputs {
+            stimulation: example_stim(),
+            config: WalkSettings {
+                duration: 0.2,
+                gait2392: Some(gait2392),
+                ..settings.clone()
+            },
+            config_source: "test".into(),
+            data: PathBuf::from("/nonexistent"),
+            models_dir: None,
+        })
+        .unwrap()
+    };
+    let from_bundle = walk(PathBuf::from("/nonexistent/Gait2392_Simbody"));
+    assert!(
+        from_bundle.sources.initial_state.contains("trial bundle"),
+        "{}",
+        from_bundle.sources.initial_state
+    );
+    assert_eq!(from_bundle.len(), 101);
+    if !available() {
+        return;
+    }
+    let folder = nmsim::walking::record::gait2392_folder(&data());
+    let from_trial = walk(folder.clone());
+    assert_eq!(from_trial.terms, from_bundle.terms);
+    assert_eq!(from_trial.states, from_bundle.states);
+    assert_eq!(from_trial.reference, from_bundle.reference);
+    assert_eq!(from_trial.trial_start, from_bundle.trial_start);
+    let derived = nmsim::walking::record::derive_trial_bundle(&settings, &folder, None).unwrap();
+    let committed = TrialBundle::read(&bundled_path("kudo2seg")).unwrap();
+    assert!(
+        derived == committed,
+        "optimizations/trial-gait2392-kudo2seg.json is stale: regenerate it with `nmsim walk --write-trial-bundle optimizations/trial-gait2392-kudo2seg.json`"
+    );
+    // A broken bundle is named with the key.
+    let dir = scratch("bundle");
+    let bad = dir.join("bundle.json");
+    std::fs::write(&bad, committed.to_json().replace("\"steps\"", "\"stepz\"")).unwrap();
+    let e = format!("{:#}", TrialBundle::read(&bad).unwrap_err());
+    assert!(
+        e.contains("bundle.json") && e.contains("no key `steps`"),
+        "{e}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

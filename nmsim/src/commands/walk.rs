@@ -32,6 +32,11 @@ pub struct WalkArgs {
     /// Directory of the model files.
     #[arg(long)]
     pub models_dir: Option<PathBuf>,
+    /// Instead of walking: write what the walk takes from the Gait2392 trial (initial state,
+    /// target, reference cycle) to this file, the trial bundle a walk falls back on where
+    /// the shared data folder is missing (`optimizations/trial-gait2392-MODEL.json`).
+    #[arg(long)]
+    pub write_trial_bundle: Option<PathBuf>,
 }
 
 /// The walk's inputs from the flags.
@@ -79,6 +84,29 @@ pub fn run_with(
     emg: Option<&dyn EmgSource>,
 ) -> anyhow::Result<()> {
     let inputs = inputs(args)?;
+    if let Some(path) = &args.write_trial_bundle {
+        let folder = inputs
+            .config
+            .gait2392
+            .clone()
+            .unwrap_or_else(|| gait2392_folder(&inputs.data));
+        let bundle = crate::walking::record::derive_trial_bundle(
+            &inputs.config,
+            &folder,
+            inputs.models_dir.as_deref(),
+        )?;
+        std::fs::write(path, bundle.to_json())
+            .with_context(|| format!("cannot write `{}`", path.display()))?;
+        writeln!(
+            out,
+            "wrote the trial bundle of `{}` ({} steps) from `{}` to {}",
+            bundle.model,
+            bundle.steps,
+            folder.display(),
+            path.display()
+        )?;
+        return Ok(());
+    }
     let started = std::time::Instant::now();
     let rec = simulate_walk(&inputs)?;
     std::fs::create_dir_all(&args.out)

@@ -692,17 +692,16 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
 
 fn default_gait2392(
     data_dir: Option<&Path>,
-    c: &Checker,
-    span: Option<std::ops::Range<usize>>,
+    _c: &Checker,
+    _span: Option<std::ops::Range<usize>>,
 ) -> Result<PathBuf, ConfigError> {
-    data_dir
-        .map(|d| d.join("opensim-models/Pipelines/Gait2392_Simbody"))
-        .ok_or_else(|| {
-            c.at(
-                span.unwrap_or(0..0),
-                "the initial state is the Gait2392 trial, but no shared data folder was found beside this file's folders; give `initial_state.gait2392`".into(),
-            )
-        })
+    // Without a shared data folder, the conventional one beside the workspace: a walk then
+    // falls back on the committed trial bundle (`walking::trial_bundle`), and an optimisation
+    // says the trial is missing when it reads it.
+    let data = data_dir
+        .map(Path::to_path_buf)
+        .unwrap_or_else(crate::models::default_data_dir);
+    Ok(data.join("opensim-models/Pipelines/Gait2392_Simbody"))
 }
 
 #[cfg(test)]

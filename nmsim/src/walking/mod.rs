@@ -31,6 +31,7 @@ pub mod record;
 pub mod result_files;
 pub mod start_guess;
 pub mod summary;
+pub mod trial_bundle;
 pub mod walk_settings;
 
 pub use bundled::BundledWalk;

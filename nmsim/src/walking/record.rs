@@ -11,7 +11,8 @@
 //! falls holds the motion up to the fall.
 
 use crate::commands::objective::{
-    initial_conditions, model_data, simulate_walk_observed, target_motion, TrialSource,
+    initial_conditions, model_data, simulate_walk_observed, target_motion, InitialConditions,
+    TrialSource,
 };
 use crate::commands::simulate::read_stimulation;
 use anyhow::Context;
@@ -22,9 +23,10 @@ use model_ir::tree::{Tree, Vec3};
 use runtime::muscle::ACTIVATION_MIN;
 use runtime::musculoskeletal::{initial_state, Outputs, StateLayout};
 use runtime::system::System;
-use runtime::walking::{evaluate, ObjectiveSettings, ObjectiveTerms, Trajectory};
+use runtime::walking::{evaluate, ObjectiveSettings, ObjectiveTerms, TargetMotion, Trajectory};
 use std::path::{Path, PathBuf};
 
+use super::trial_bundle::{bundled_path, TrialBundle};
 use super::WalkSettings;
 
 /// What a walk simulates.
@@ -147,19 +149,6 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
         );
     }
     let (head_point, tree) = model_data(&config.model, inputs.models_dir.as_deref())?;
-    // The trial: the start and target when the configuration says so, and the analysis's
-    // reference in any case.
-    let folder = config
-        .gait2392
-        .clone()
-        .unwrap_or_else(|| gait2392_folder(&inputs.data));
-    let trial = TrialSource {
-        trial: Trial::gait2392(&folder)
-            .with_context(|| format!("walking trial `{}`", folder.display()))?,
-        folder,
-        tree: tree.clone(),
-    };
-    let start_trial = config.gait2392.is_some().then_some(&trial);
     let (stimulation, stim_name) = read_stimulation(
         &inputs.stimulation,
         sys,
@@ -170,9 +159,15 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
     // The optimiser's start: activations at the floor whatever the stimulation at t = 0
     // (`walking::problem`), so that a walk of its best candidate is the simulation it scored.
     let floor = vec![ACTIVATION_MIN; sys.muscle_names().len()];
-    let mut initial = initial_conditions(None, start_trial, sys, &floor)?;
-    initial.activation = floor;
-    let (target, target_source) = target_motion(None, start_trial, sys, &initial, config.steps)?;
+    let start = walk_start(inputs, sys, &tree)?;
+    let initial = InitialConditions {
+        q: start.q,
+        u: start.u,
+        activation: floor,
+        source: start.initial_source,
+    };
+    let (target, target_source) = (start.target, start.target_source);
+    let reference = (start.reference, start.trial_start);
     let init = initial_state(sys, &initial.q, &initial.u, &initial.activation)
         .map_err(|e| anyhow::anyhow!("initial state {}: {e}", initial.source))?;
     let settings = config.simulation();
@@ -193,7 +188,6 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
     let trajectory = walk.trajectory;
     let stopped = trajectory.stopped.clone();
     let terms = evaluate(&trajectory, &target, &objective_settings);
-    let reference = trial_reference(sys, &trial)?;
     Ok(WalkRecord {
         sys,
         tree,
@@ -219,6 +213,140 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
         },
         trial_start: reference.1,
         reference: reference.0,
+    })
+}
+
+/// What a walk takes from the trial: the start and the target (the trial's when the
+/// configuration starts from it, else the standing posture's) and the reference cycle.
+struct WalkStart {
+    q: Vec<f64>,
+    u: Vec<f64>,
+    initial_source: String,
+    target: TargetMotion,
+    target_source: String,
+    reference: TrialReference,
+    trial_start: f64,
+}
+
+/// The [`WalkStart`] of `inputs`: from the Gait2392 trial's folder when it is there, else from
+/// the committed [`TrialBundle`] of the model (the same numbers, bit for bit), else the error
+/// of the missing trial.
+fn walk_start(inputs: &WalkInputs, sys: &dyn System, tree: &Tree) -> anyhow::Result<WalkStart> {
+    let config = &inputs.config;
+    let folder = config
+        .gait2392
+        .clone()
+        .unwrap_or_else(|| gait2392_folder(&inputs.data));
+    let bundle_path = bundled_path(&config.model);
+    if !folder.is_dir() && bundle_path.is_file() {
+        let b = TrialBundle::read(&bundle_path)?;
+        let from = format!(
+            "the trial bundle `{}` (derived from `{}`; the trial is not on this machine)",
+            bundle_path.display(),
+            b.trial
+        );
+        if b.model != config.model || (config.gait2392.is_some() && b.steps != config.steps) {
+            anyhow::bail!(
+                "the walking trial `{}` is not there, and {from} is for model `{}` and {} steps, not `{}` and {}: give the shared data folder (--data or NMSIM_SHARED_DATA)",
+                folder.display(),
+                b.model,
+                b.steps,
+                config.model,
+                config.steps
+            );
+        }
+        let (q, u, initial_source, target, target_source) = if config.gait2392.is_some() {
+            (
+                b.q,
+                b.u,
+                format!("{} from {from}", b.initial_source),
+                b.target,
+                format!("{} from {from}", b.target_source),
+            )
+        } else {
+            let floor = vec![ACTIVATION_MIN; sys.muscle_names().len()];
+            let initial = initial_conditions(None, None, sys, &floor)?;
+            let (target, source) = target_motion(None, None, sys, &initial, config.steps)?;
+            (initial.q, initial.u, initial.source, target, source)
+        };
+        return Ok(WalkStart {
+            q,
+            u,
+            initial_source,
+            target,
+            target_source,
+            reference: b.reference,
+            trial_start: b.trial_start,
+        });
+    }
+    let trial = TrialSource {
+        trial: Trial::gait2392(&folder).with_context(|| {
+            format!(
+                "walking trial `{}` (the shared data folder: --data or NMSIM_SHARED_DATA)",
+                folder.display()
+            )
+        })?,
+        folder,
+        tree: tree.clone(),
+    };
+    let start_trial = config.gait2392.is_some().then_some(&trial);
+    let floor = vec![ACTIVATION_MIN; sys.muscle_names().len()];
+    let initial = initial_conditions(None, start_trial, sys, &floor)?;
+    let (target, target_source) = target_motion(None, start_trial, sys, &initial, config.steps)?;
+    let (reference, trial_start) = trial_reference(sys, &trial)?;
+    Ok(WalkStart {
+        q: initial.q,
+        u: initial.u,
+        initial_source: initial.source,
+        target,
+        target_source,
+        reference,
+        trial_start,
+    })
+}
+
+/// The [`TrialBundle`] of a walk configured as `config` from the Gait2392 trial in `folder`
+/// (what `nmsim walk --write-trial-bundle` writes).
+pub fn derive_trial_bundle(
+    config: &WalkSettings,
+    folder: &Path,
+    models_dir: Option<&Path>,
+) -> anyhow::Result<TrialBundle> {
+    let sys = crate::models::system(&config.model)?;
+    let (_, tree) = model_data(&config.model, models_dir)?;
+    let inputs = WalkInputs {
+        stimulation: PathBuf::new(),
+        config: WalkSettings {
+            gait2392: Some(folder.to_path_buf()),
+            ..config.clone()
+        },
+        config_source: String::new(),
+        data: PathBuf::new(),
+        models_dir: models_dir.map(Path::to_path_buf),
+    };
+    if !folder.is_dir() {
+        anyhow::bail!("the walking trial `{}` is not there", folder.display());
+    }
+    let start = walk_start(&inputs, sys, &tree)?;
+    // The trial's folder named as the shared data's, not as this machine's path.
+    let full = folder.display().to_string();
+    const IN_DATA: &str = "opensim-models/Pipelines/Gait2392_Simbody";
+    let named = if full.ends_with(IN_DATA) {
+        format!("shared/data/{IN_DATA}")
+    } else {
+        full.clone()
+    };
+    Ok(TrialBundle {
+        model: config.model.clone(),
+        steps: config.steps,
+        trial: named.clone(),
+        q: start.q,
+        u: start.u,
+        initial_source: start.initial_source.replace(&full, &named),
+        target: start.target,
+        target_source: start.target_source.replace(&full, &named),
+        reference: start.reference,
+        trial_start: start.trial_start,
     })
 }
 

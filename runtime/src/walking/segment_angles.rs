@@ -132,6 +132,16 @@ pub struct TargetError {
 }
 
 impl TargetMotion {
+    /// The rows' phases.
+    pub fn phases(&self) -> &[f64] {
+        &self.phases
+    }
+
+    /// The rows' segment angles (rad).
+    pub fn angles(&self) -> &[SegmentAngles] {
+        &self.angles
+    }
+
     /// One posture at every phase.
     pub fn constant(angles: SegmentAngles) -> Self {
         TargetMotion {
