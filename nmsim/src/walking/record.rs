@@ -279,14 +279,24 @@ fn walk_start(inputs: &WalkInputs, sys: &dyn System, tree: &Tree) -> anyhow::Res
             trial_start: b.trial_start,
         });
     }
+    start_from_trial(config, &folder, sys, tree)
+}
+
+/// The [`WalkStart`] of `config` from the Gait2392 trial in `folder`.
+fn start_from_trial(
+    config: &WalkSettings,
+    folder: &Path,
+    sys: &dyn System,
+    tree: &Tree,
+) -> anyhow::Result<WalkStart> {
     let trial = TrialSource {
-        trial: Trial::gait2392(&folder).with_context(|| {
+        trial: Trial::gait2392(folder).with_context(|| {
             format!(
                 "walking trial `{}` (the shared data folder: --data or NMSIM_SHARED_DATA)",
                 folder.display()
             )
         })?,
-        folder,
+        folder: folder.to_path_buf(),
         tree: tree.clone(),
     };
     let start_trial = config.gait2392.is_some().then_some(&trial);
@@ -314,20 +324,11 @@ pub fn derive_trial_bundle(
 ) -> anyhow::Result<TrialBundle> {
     let sys = crate::models::system(&config.model)?;
     let (_, tree) = model_data(&config.model, models_dir)?;
-    let inputs = WalkInputs {
-        stimulation: PathBuf::new(),
-        config: WalkSettings {
-            gait2392: Some(folder.to_path_buf()),
-            ..config.clone()
-        },
-        config_source: String::new(),
-        data: PathBuf::new(),
-        models_dir: models_dir.map(Path::to_path_buf),
+    let config = WalkSettings {
+        gait2392: Some(folder.to_path_buf()),
+        ..config.clone()
     };
-    if !folder.is_dir() {
-        anyhow::bail!("the walking trial `{}` is not there", folder.display());
-    }
-    let start = walk_start(&inputs, sys, &tree)?;
+    let start = start_from_trial(&config, folder, sys, &tree)?;
     // The trial's folder named as the shared data's, not as this machine's path.
     let full = folder.display().to_string();
     const IN_DATA: &str = "opensim-models/Pipelines/Gait2392_Simbody";

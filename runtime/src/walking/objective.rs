@@ -296,29 +296,30 @@ pub struct ObjectiveTerms {
 /// Toe-offs of `foot` in `traj`: times (s) where its total contact force falls from at least
 /// `threshold` to below it, interpolated linearly between samples.
 pub fn toe_offs(traj: &Trajectory, foot: Foot, threshold: f64) -> Vec<f64> {
-    let f = |k: usize| traj.foot_force[k][foot.index()];
-    let mut out = Vec::new();
-    for k in 1..traj.len() {
-        let (f0, f1) = (f(k - 1), f(k));
-        if f0 >= threshold && f1 < threshold {
-            let (t0, t1) = (traj.times[k - 1], traj.times[k]);
-            let w = (f0 - threshold) / (f0 - f1);
-            out.push(t0 + w * (t1 - t0));
-        }
-    }
-    out
+    crossings(traj, foot, threshold, false)
 }
 
 /// Heel strikes of `foot` in `traj`: times (s) where its total contact force rises from below
 /// `threshold` to at least it, interpolated linearly between samples.
 pub fn heel_strikes(traj: &Trajectory, foot: Foot, threshold: f64) -> Vec<f64> {
+    crossings(traj, foot, threshold, true)
+}
+
+/// Where the force of `foot` crosses `threshold` upwards (`rising`) or downwards.
+fn crossings(traj: &Trajectory, foot: Foot, threshold: f64, rising: bool) -> Vec<f64> {
     let f = |k: usize| traj.foot_force[k][foot.index()];
     let mut out = Vec::new();
     for k in 1..traj.len() {
         let (f0, f1) = (f(k - 1), f(k));
-        if f0 < threshold && f1 >= threshold {
+        let crossed = if rising {
+            f0 < threshold && f1 >= threshold
+        } else {
+            f0 >= threshold && f1 < threshold
+        };
+        if crossed {
             let (t0, t1) = (traj.times[k - 1], traj.times[k]);
-            out.push(t0 + (threshold - f0) / (f1 - f0) * (t1 - t0));
+            let w = (f0 - threshold) / (f0 - f1);
+            out.push(t0 + w * (t1 - t0));
         }
     }
     out
