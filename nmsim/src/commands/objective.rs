@@ -32,6 +32,7 @@ use runtime::stimulation::THESIS_STRIDE;
 
 use super::simulate::{read_initial, read_stimulation};
 use runtime::system::System;
+use runtime::walking::segment_angles::AXES;
 use runtime::walking::{
     evaluate, posture_angles, ObjectiveSettings, ObjectiveTerms, SegmentAngles, TargetMotion,
     TrajectoryRecorder, SEGMENTS,
@@ -440,7 +441,7 @@ pub fn report(
             "rss_head_acceleration_m_per_s2": terms.rss_head_acceleration,
             "head_angular_displacement_deg": terms.head_angular_displacement_deg,
         },
-        "weights": {"c1": w.rms_ang, "c2": w.energy, "c3": w.head_acceleration, "c4": w.head_excursion},
+        "weights": {"c1": w.rms_ang, "c2": w.energy, "c3": w.head_acceleration, "c4": w.head_excursion, "c_rms_motion": w.rms_ang_motion},
         "weighted_terms": {
             "rms_ang": weighted(w.rms_ang, terms.rms_ang_deg),
             "energy": weighted(w.energy, terms.energy_gross_per_metre),
@@ -467,6 +468,15 @@ pub fn report(
         },
         "details": {
             "rms_ang_over_motion_deg": terms.rms_ang_over_motion_deg,
+            "final_angle_error_deg": terms.final_angle_error_deg.map(|e| {
+                let mut m = serde_json::Map::new();
+                for (s, seg) in SEGMENTS.iter().enumerate() {
+                    for (j, axis) in AXES.iter().enumerate() {
+                        m.insert(format!("{seg}_{axis}"), serde_json::json!(e[s][j]));
+                    }
+                }
+                m
+            }),
             "head_acceleration_max_m_per_s2": terms.head_acceleration_max,
             "head_acceleration_min_m_per_s2": terms.head_acceleration_min,
             "head_excursion_deg_xyz": terms.head_excursion_deg,

@@ -55,6 +55,9 @@ pub struct RunConfig {
     pub evaluation_budget: u64,
     /// C1..C4.
     pub weights: [f64; 4],
+    /// Weight of RMS_ang over the whole motion (`objective.c_rms_motion`; 0, the thesis's
+    /// objective, unless set).
+    pub rms_motion_weight: f64,
     /// What counts as a step, and the penalties beside the four terms.
     pub step_rule: StepRule,
     pub penalties: Penalties,
@@ -174,6 +177,8 @@ struct RawObjective {
     c3: Option<Spanned<f64>>,
     #[serde(default)]
     c4: Option<Spanned<f64>>,
+    #[serde(default)]
+    c_rms_motion: Option<Spanned<f64>>,
     #[serde(default)]
     min_step_time_s: Option<Spanned<f64>>,
     #[serde(default)]
@@ -333,10 +338,12 @@ pub fn walking_simulation(duration: f64, output_step: f64, rtol: f64, atol: f64)
 }
 
 /// The objective's settings for `steps` steps, the weights C1..C4 of equation 6.4, what
-/// counts as a step and the penalties beside the four terms.
+/// counts as a step and the penalties beside the four terms; `rms_motion_weight` weighs
+/// RMS_ang over the whole motion (0 in the thesis).
 pub fn walking_objective(
     steps: usize,
     weights: [f64; 4],
+    rms_motion_weight: f64,
     step_rule: StepRule,
     penalties: Penalties,
 ) -> ObjectiveSettings {
@@ -350,6 +357,7 @@ pub fn walking_objective(
             energy: c2,
             head_acceleration: c3,
             head_excursion: c4,
+            rms_ang_motion: rms_motion_weight,
         },
         ..Default::default()
     }
@@ -363,7 +371,13 @@ impl RunConfig {
 
     /// The objective settings this run scores its candidates with.
     pub fn objective_settings(&self) -> ObjectiveSettings {
-        walking_objective(self.steps, self.weights, self.step_rule, self.penalties)
+        walking_objective(
+            self.steps,
+            self.weights,
+            self.rms_motion_weight,
+            self.step_rule,
+            self.penalties,
+        )
     }
 }
 
@@ -554,6 +568,10 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
             }
         }
     }
+    let mut rms_motion_weight = 0.0;
+    if let Some(v) = raw.objective.as_ref().and_then(|o| o.c_rms_motion.as_ref()) {
+        rms_motion_weight = c.non_negative("objective.c_rms_motion", v)?;
+    }
     let mut step_rule = StepRule::default();
     let mut penalties = Penalties::default();
     if let Some(obj) = &raw.objective {
@@ -683,6 +701,7 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         output_step,
         evaluation_budget,
         weights,
+        rms_motion_weight,
         step_rule,
         penalties,
         initial,

@@ -36,7 +36,7 @@ use crate::commands::objective::{
 pub const FAILED_PENALTY: f64 = 3000.0;
 
 /// Names of [`Evaluation::terms`], in order.
-pub const TERM_NAMES: [&str; 12] = [
+pub const TERM_NAMES: [&str; 13] = [
     "rms_ang_deg",
     "energy_gross_j_per_kg_m",
     "energy_net_j_per_kg_m",
@@ -49,6 +49,7 @@ pub const TERM_NAMES: [&str; 12] = [
     "missing_step_penalty",
     "fall_penalty",
     "low_pelvis_penalty",
+    "rms_ang_over_motion_deg",
 ];
 
 /// One candidate's result in full (for reports), beside its [`Evaluation`].
@@ -180,6 +181,7 @@ impl WalkingProblem {
                 t.missing_step_penalty,
                 t.fall_penalty,
                 t.low_pelvis_penalty,
+                nan(t.rms_ang_over_motion_deg),
             ],
         }
     }

@@ -34,6 +34,8 @@ pub struct WalkSettings {
     pub evaluation_budget: Option<u64>,
     /// C1..C4 of equation 6.4.
     pub weights: [f64; 4],
+    /// Weight of RMS_ang over the whole motion (0: the thesis's objective).
+    pub rms_motion_weight: f64,
     /// What counts as a step, and the penalties beside the four terms.
     pub step_rule: StepRule,
     pub penalties: Penalties,
@@ -68,6 +70,7 @@ impl WalkSettings {
             output_step,
             evaluation_budget: None,
             weights: [w.rms_ang, w.energy, w.head_acceleration, w.head_excursion],
+            rms_motion_weight: w.rms_ang_motion,
             step_rule: StepRule::default(),
             penalties: Penalties::default(),
             gait2392: Some(trial.to_path_buf()),
@@ -89,6 +92,7 @@ impl WalkSettings {
             output_step: c.output_step,
             evaluation_budget: Some(c.evaluation_budget),
             weights: c.weights,
+            rms_motion_weight: c.rms_motion_weight,
             step_rule: c.step_rule,
             penalties: c.penalties,
             gait2392: match &c.initial {
@@ -111,6 +115,12 @@ impl WalkSettings {
 
     /// The objective's settings.
     pub fn objective(&self) -> ObjectiveSettings {
-        walking_objective(self.steps, self.weights, self.step_rule, self.penalties)
+        walking_objective(
+            self.steps,
+            self.weights,
+            self.rms_motion_weight,
+            self.step_rule,
+            self.penalties,
+        )
     }
 }

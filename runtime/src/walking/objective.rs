@@ -49,7 +49,7 @@
 use crate::muscle::energy::MusclePower;
 use model_ir::tree::Mat3;
 
-use super::segment_angles::{rms_difference, TargetMotion};
+use super::segment_angles::{rms_difference, SegmentAngles, TargetMotion};
 use super::trajectory::Trajectory;
 
 /// The feet.
@@ -85,13 +85,18 @@ impl Foot {
     }
 }
 
-/// The weights `C1..C4` of equation 6.4.
+/// The weights `C1..C4` of equation 6.4, and one not in the thesis.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Weights {
     pub rms_ang: f64,
     pub energy: f64,
     pub head_acceleration: f64,
     pub head_excursion: f64,
+    /// Not in the thesis (0 there): the weight of RMS_ang over the whole motion
+    /// ([`ObjectiveTerms::rms_ang_over_motion_deg`], deg), a tracking term that asks for the
+    /// measured motion all along, not only the final posture. Used to make a starting guess
+    /// (docs/optimize.md); it enters `J` beside the four terms, under the same cap.
+    pub rms_ang_motion: f64,
 }
 
 impl Default for Weights {
@@ -102,6 +107,7 @@ impl Default for Weights {
             energy: 0.1,
             head_acceleration: 0.02,
             head_excursion: 0.1,
+            rms_ang_motion: 0.0,
         }
     }
 }
@@ -255,6 +261,10 @@ pub struct ObjectiveTerms {
     pub rms_ang_deg: Option<f64>,
     /// RMS over the window's samples against the target motion (deg), not in `J`.
     pub rms_ang_over_motion_deg: Option<f64>,
+    /// What RMS_ang is made of: the final posture minus the target, angle by angle (deg,
+    /// wrapped to (−180°, 180°]), in [`SEGMENTS`](super::segment_angles::SEGMENTS) ×
+    /// [`AXES`](super::segment_angles::AXES) order.
+    pub final_angle_error_deg: Option<SegmentAngles>,
     /// Gross energy per metre, the `J` term (J/(kg·m)).
     pub energy_gross_per_metre: Option<f64>,
     /// Energy per metre net of the basal rate (J/(kg·m)).
@@ -423,6 +433,7 @@ pub fn evaluate(
     let mut terms = ObjectiveTerms {
         rms_ang_deg: None,
         rms_ang_over_motion_deg: None,
+        final_angle_error_deg: None,
         energy_gross_per_metre: None,
         energy_net_per_metre: None,
         rss_head_acceleration: None,
@@ -572,7 +583,16 @@ pub fn evaluate(
         }
         a
     };
-    terms.rms_ang_deg = Some(rms_difference(&final_angles, &target.at(1.0)).to_degrees());
+    let final_target = target.at(1.0);
+    terms.rms_ang_deg = Some(rms_difference(&final_angles, &final_target).to_degrees());
+    let mut error = [[0.0; 3]; 11];
+    for (s, seg) in error.iter_mut().enumerate() {
+        for (j, v) in seg.iter_mut().enumerate() {
+            *v = super::segment_angles::angle_difference(final_angles[s][j], final_target[s][j])
+                .to_degrees();
+        }
+    }
+    terms.final_angle_error_deg = Some(error);
     let mut sum_sq = 0.0;
     for k in 0..=k_end {
         let tau = if t_end > 0.0 {
@@ -667,7 +687,13 @@ pub fn evaluate(
         terms.head_angular_displacement_deg,
     ) {
         (Some(a), Some(b), Some(c), Some(d)) => {
-            w.rms_ang * a + w.energy * b + w.head_acceleration * c + w.head_excursion * d
+            let thesis =
+                w.rms_ang * a + w.energy * b + w.head_acceleration * c + w.head_excursion * d;
+            // Added only when asked for, so that the thesis's J keeps its exact arithmetic.
+            match terms.rms_ang_over_motion_deg {
+                Some(m) if w.rms_ang_motion != 0.0 => thesis + w.rms_ang_motion * m,
+                _ => thesis,
+            }
         }
         _ => f64::NAN,
     };
