@@ -548,3 +548,47 @@ fn target_motion_from_csv() {
     let backwards = format!("{}\n{}\n{}\n", header(), row(0.5, 0.0), row(0.2, 1.0));
     assert!(TargetMotion::parse_csv(&backwards, "t.csv").is_err());
 }
+
+#[test]
+fn the_motion_weight_adds_rms_over_the_motion_and_the_final_errors_are_per_angle() {
+    // Every angle drifts at 10°/s against a zero target, except the left shank's x, which is
+    // held at −7°: RMS over the motion and at the end both known, and the errors angle by angle.
+    let mut tr = walk();
+    for (k, a) in tr.segment_angles.iter_mut().enumerate() {
+        let t = k as f64 * DT;
+        *a = [[(10.0 * t).to_radians(); 3]; 11];
+        a[6][1] = (-7f64).to_radians();
+    }
+    let thesis = ObjectiveSettings::default();
+    let base = evaluate(&tr, &zero_target(), &thesis);
+    let errors = base.final_angle_error_deg.unwrap();
+    let end = 10.0 * t_end();
+    for (s, seg) in errors.iter().enumerate() {
+        for (j, e) in seg.iter().enumerate() {
+            let expected = if (s, j) == (6, 1) { -7.0 } else { end };
+            assert!(
+                (e - expected).abs() < 1e-9,
+                "{}_{}: {e} against {expected}",
+                SEGMENTS[s],
+                AXES[j]
+            );
+        }
+    }
+    let sq: f64 = errors.iter().flatten().map(|e| e * e).sum();
+    assert!((base.rms_ang_deg.unwrap() - (sq / 33.0).sqrt()).abs() < 1e-9);
+    // With the weight 0 (the thesis), J does not contain the motion's RMS; with 2.5, it adds
+    // exactly 2.5 times it.
+    let mut tracking = thesis;
+    tracking.weights.rms_ang_motion = 2.5;
+    let with = evaluate(&tr, &zero_target(), &tracking);
+    let motion = base.rms_ang_over_motion_deg.unwrap();
+    assert!(motion > 1.0);
+    assert_eq!(with.rms_ang_over_motion_deg, base.rms_ang_over_motion_deg);
+    assert!(
+        (with.terms_value - base.terms_value - 2.5 * motion).abs() < 1e-9,
+        "{} {} {motion}",
+        with.terms_value,
+        base.terms_value
+    );
+    assert!((with.objective - base.objective - 2.5 * motion).abs() < 1e-9);
+}

@@ -31,8 +31,8 @@ use runtime::simulation::{
 use runtime::stimulation::THESIS_STRIDE;
 
 use super::simulate::{read_initial, read_stimulation};
+use crate::walking::analysis::posture_error;
 use runtime::system::System;
-use runtime::walking::segment_angles::AXES;
 use runtime::walking::{
     evaluate, posture_angles, ObjectiveSettings, ObjectiveTerms, SegmentAngles, TargetMotion,
     TrajectoryRecorder, SEGMENTS,
@@ -468,15 +468,7 @@ pub fn report(
         },
         "details": {
             "rms_ang_over_motion_deg": terms.rms_ang_over_motion_deg,
-            "final_angle_error_deg": terms.final_angle_error_deg.map(|e| {
-                let mut m = serde_json::Map::new();
-                for (s, seg) in SEGMENTS.iter().enumerate() {
-                    for (j, axis) in AXES.iter().enumerate() {
-                        m.insert(format!("{seg}_{axis}"), serde_json::json!(e[s][j]));
-                    }
-                }
-                m
-            }),
+            "final_angle_error_deg": terms.final_angle_error_deg.map(|e| posture_error::to_json(&posture_error::angle_errors(&e))),
             "head_acceleration_max_m_per_s2": terms.head_acceleration_max,
             "head_acceleration_min_m_per_s2": terms.head_acceleration_min,
             "head_excursion_deg_xyz": terms.head_excursion_deg,

@@ -153,6 +153,13 @@ pub fn run_with(
         ),
     };
     analysis::stick_figure::draw(&rec, &ending, &args.out)?;
+    if let Some(e) = &rec.terms.final_angle_error_deg {
+        let note = format!(
+            "posture at the window's end, t = {:.3} s ({} steps completed), against the target at its end",
+            rec.terms.t_end, rec.terms.steps_completed
+        );
+        analysis::posture_error::draw(&analysis::posture_error::angle_errors(e), &note, &args.out)?;
+    }
     let mut summary = summary::summary(&rec, &events, &window);
     summary["analysis"] = summary::analysis_summary(&trunk, normative.as_ref(), Some(&emg_source));
     let path = args.out.join("summary.json");

@@ -764,6 +764,17 @@ source = "standing"
         assert_eq!(c.period, 1.12);
         assert_eq!(c.out_dir, Path::new("/tmp/runs/run"));
         assert_eq!(c.weights, [1.0, 0.2, 0.02, 0.1]);
+        assert_eq!(
+            c.rms_motion_weight, 0.0,
+            "the thesis's objective unless asked"
+        );
+        assert_eq!(c.objective_settings().weights.rms_ang_motion, 0.0);
+        let tracking = parse_config(
+            &GOOD.replace("c2 = 0.2", "c2 = 0.2\nc_rms_motion = 0.5"),
+            Path::new("/tmp/runs/config.toml"),
+        )
+        .unwrap();
+        assert_eq!(tracking.objective_settings().weights.rms_ang_motion, 0.5);
         assert_eq!(c.steps, 3);
         assert_eq!(c.duration, 0.5);
         assert_eq!(c.max_evaluations, Some(100));
@@ -812,6 +823,10 @@ source = "standing"
         assert!(missing.contains("missing field `seed`"), "{missing}");
         assert!(err(&GOOD.replace("c2 = 0.2", "c2 = -1.0"))
             .contains("`objective.c2` is -1; expected a number ≥ 0"));
+        assert_eq!(
+            err(&GOOD.replace("c2 = 0.2", "c2 = 0.2\nc_rms_motion = -2.0")),
+            "/tmp/runs/config.toml:20:16: `objective.c_rms_motion` is -2; expected a number ≥ 0"
+        );
         assert!(err(&(GOOD.to_string() + "\n[start]\nguess = \"file\"\n")).contains("needs `file`"));
         assert!(
             err(&(GOOD.to_string() + "\n[start]\nguess = \"middle\"\nemg_scale = 0.5\n"))
@@ -845,6 +860,27 @@ source = "standing"
             pwl_start.canonicalize().unwrap(),
             start.canonicalize().unwrap()
         );
+        assert_eq!(
+            (thesis.rms_motion_weight, pwl.rms_motion_weight),
+            (0.0, 0.0)
+        );
+        // The tracking runs: the same set-up plus RMS_ang over the motion, started from the
+        // runs above.
+        for (name, base) in [("thesis", &thesis), ("pwl", &pwl)] {
+            let t =
+                read_config(&root.join(format!("kudo2seg-{name}-tracking/config.toml"))).unwrap();
+            assert_eq!(t.form, base.form);
+            assert_eq!(t.weights, base.weights);
+            assert_eq!(t.rms_motion_weight, 1.0);
+            assert_eq!(
+                (t.duration, t.steps, t.step_rule, t.penalties),
+                (base.duration, base.steps, base.step_rule, base.penalties)
+            );
+            let StartGuess::File(f) = &t.start else {
+                panic!("the tracking runs start from a file");
+            };
+            assert!(f.ends_with(format!("kudo2seg-{name}/run/best_stimulation.csv")));
+        }
     }
 
     #[test]

@@ -49,6 +49,7 @@ pub fn summary(rec: &WalkRecord, events: &GaitEvents, window: &AnalysisWindow) -
             "head_angular_displacement_deg": terms.head_angular_displacement_deg,
         },
         "terms_value": terms.terms_value,
+        "final_posture_error_deg": terms.final_angle_error_deg.map(|e| super::analysis::posture_error::to_json(&super::analysis::posture_error::angle_errors(&e))),
         "penalties": {
             "missing_steps": terms.missing_step_penalty,
             "fall": terms.fall_penalty,

@@ -8,12 +8,14 @@
 //! * [`stick_figure`]: sagittal and frontal snapshots of the whole walk (figure 6.2).
 //! * [`joint_angles`]: joint angles against the Gait2392 trial and Schwartz 2008.
 //! * [`emg`]: the leg muscles' activation timing against measured EMG envelopes.
+//! * [`posture_error`]: RMS_ang angle by angle (the final posture minus the target).
 //! * [`plot`]: panels of curves as PNG, each figure labelled with its window.
 
 pub mod emg;
 pub mod events;
 pub mod joint_angles;
 pub mod plot;
+pub mod posture_error;
 pub mod stick_figure;
 pub mod trunk_joints;
 pub mod trunk_muscles;
