@@ -6,6 +6,15 @@
 //! step size means the same fraction of every parameter's range; candidates handed out are
 //! reflected into the box (the identity inside it), and the update uses the unreflected
 //! samples, as pycma's `BoundTransform` does.
+//!
+//! **Diagonal (separable) CMA-ES** (`diagonal = true`; R. Ros and N. Hansen, "A simple
+//! modification in CMA-ES achieving linear time and space complexity", PPSN X, 2008): the
+//! covariance is kept diagonal and its learning rates `c_1`, `c_μ` are multiplied by
+//! `(n + 2)/3`. Full CMA-ES learns its covariance on a time scale of about `1/c_μ`
+//! generations, which for n = 135 and λ = 18 is 2600 generations (47 000 evaluations): longer
+//! than a walking optimisation runs, so there it adapts little but the step size. The
+//! diagonal form learns one scale per parameter about 45 times faster, at the price of no
+//! correlations.
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::{Deserialize, Serialize};
@@ -32,6 +41,10 @@ pub struct CmaesSettings {
     pub tol_fun: f64,
     #[serde(default = "default_stagnation")]
     pub stagnation_generations: u64,
+    /// Separable CMA-ES: a diagonal covariance with the learning rates scaled by
+    /// `(n + 2)/3` (module docs).
+    #[serde(default)]
+    pub diagonal: bool,
 }
 
 fn default_tol_x() -> f64 {
@@ -52,6 +65,7 @@ impl Default for CmaesSettings {
             tol_x: default_tol_x(),
             tol_fun: default_tol_fun(),
             stagnation_generations: default_stagnation(),
+            diagonal: false,
         }
     }
 }
@@ -73,7 +87,7 @@ struct Strategy {
 }
 
 impl Strategy {
-    fn new(n: usize, lambda: usize) -> Self {
+    fn new(n: usize, lambda: usize, diagonal: bool) -> Self {
         let nf = n as f64;
         let mu = lambda / 2;
         let raw: Vec<f64> = (1..=mu)
@@ -85,9 +99,14 @@ impl Strategy {
         let c_sigma = (mu_eff + 2.0) / (nf + mu_eff + 5.0);
         let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
         let c_c = (4.0 + mu_eff / nf) / (nf + 4.0 + 2.0 * mu_eff / nf);
-        let c_1 = 2.0 / ((nf + 1.3).powi(2) + mu_eff);
-        let c_mu =
+        let mut c_1 = 2.0 / ((nf + 1.3).powi(2) + mu_eff);
+        let mut c_mu =
             (1.0 - c_1).min(2.0 * (mu_eff - 2.0 + 1.0 / mu_eff) / ((nf + 2.0).powi(2) + mu_eff));
+        if diagonal {
+            let scale = (nf + 2.0) / 3.0;
+            c_1 = (c_1 * scale).min(1.0);
+            c_mu = (c_mu * scale).min(1.0 - c_1);
+        }
         let chi_n = nf.sqrt() * (1.0 - 1.0 / (4.0 * nf) + 1.0 / (21.0 * nf * nf));
         Strategy {
             lambda,
@@ -185,7 +204,7 @@ impl Cmaes {
             identity[i * n + i] = 1.0;
         }
         Ok(Cmaes {
-            strategy: Strategy::new(n, lambda),
+            strategy: Strategy::new(n, lambda, settings.diagonal),
             n,
             sigma: settings.sigma0,
             settings,
@@ -287,6 +306,28 @@ impl Cmaes {
 
     fn decompose(&mut self) {
         let n = self.n;
+        if self.settings.diagonal {
+            // B = I, D = √diag(C).
+            let diag: Vec<f64> = (0..n).map(|i| self.cov[i * n + i]).collect();
+            let max = diag.iter().cloned().fold(f64::MIN, f64::max);
+            let min = diag.iter().cloned().fold(f64::MAX, f64::min);
+            if min.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !max.is_finite() {
+                self.stop = Some(format!(
+                    "diagonal covariance lost positive definiteness ({min:e} to {max:e})"
+                ));
+                return;
+            }
+            if max / min > 1e14 {
+                self.stop = Some(format!(
+                    "condition number of C above 1e14 ({:e})",
+                    max / min
+                ));
+            }
+            for (d, v) in self.eig_sqrt.iter_mut().zip(&diag) {
+                *d = v.sqrt();
+            }
+            return;
+        }
         // Enforce symmetry against rounding before the decomposition.
         let mut c = DMatrix::from_row_slice(n, n, &self.cov);
         c = (&c + c.transpose()) * 0.5;
@@ -394,7 +435,9 @@ impl Optimizer for Cmaes {
         let sum_w: f64 = s.weights.iter().sum();
         let keep = 1.0 - s.c_1 - s.c_mu * sum_w + delta * s.c_1;
         for r in 0..n {
-            for c in 0..=r {
+            // The diagonal form keeps C diagonal: only c = r.
+            let first = if self.settings.diagonal { r } else { 0 };
+            for c in first..=r {
                 let mut rank_mu = 0.0;
                 for (k, &w) in s.weights.iter().enumerate() {
                     let y = &self.pending_y[order[k]];

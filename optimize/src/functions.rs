@@ -22,6 +22,23 @@ pub fn rastrigin(x: &[f64]) -> f64 {
             .sum::<f64>()
 }
 
+/// Σ 10^(6 (i−1)/(n−1)) xᵢ², the separable ellipsoid (condition number 10⁶), minimum 0 at the
+/// origin: what a per-parameter scale has to learn.
+pub fn ellipsoid(x: &[f64]) -> f64 {
+    let n = x.len();
+    x.iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let e = if n > 1 {
+                6.0 * i as f64 / (n - 1) as f64
+            } else {
+                0.0
+            };
+            10f64.powf(e) * v * v
+        })
+        .sum()
+}
+
 /// A test function over a box as a [`Problem`].
 pub struct TestProblem {
     pub function: fn(&[f64]) -> f64,

@@ -1,6 +1,6 @@
 //! The optimisers on standard test functions with known minima.
 
-use optimize::functions::{rastrigin, rosenbrock, sphere, TestProblem};
+use optimize::functions::{ellipsoid, rastrigin, rosenbrock, sphere, TestProblem};
 use optimize::{
     run, Bounds, Bremermann, BremermannSettings, Cmaes, CmaesSettings, Optimizer, Problem,
     RunSettings, SerialEvaluator,
@@ -56,6 +56,68 @@ fn cmaes_solves_rosenbrock_in_8_dimensions() {
     let (x, v, _) = minimise(o, &p, 40_000);
     assert!(v < 1e-8, "rosenbrock: best {v}");
     assert!(x.iter().all(|xi| (xi - 1.0).abs() < 1e-3), "{x:?}");
+}
+
+/// Evaluations until the best value first fell below `target` within `max_evals`, or `None`.
+fn evaluations_to(o: Cmaes, p: &TestProblem, target: f64, max_evals: u64) -> Option<u64> {
+    let dir = tempfile::tempdir().unwrap();
+    let s = RunSettings {
+        max_evaluations: Some(max_evals),
+        skip_fsync: true,
+        ..Default::default()
+    };
+    let mut reached = None;
+    run(o, vec![], &SerialEvaluator(p), dir.path(), &s, &mut |g| {
+        if reached.is_none() && g.best.is_some_and(|b| b.value < target) {
+            reached = Some(g.evaluations);
+        }
+    })
+    .unwrap();
+    reached
+}
+
+#[test]
+fn diagonal_cmaes_learns_the_scales_of_a_separable_ellipsoid_faster() {
+    // n = 40, condition 10⁶. Ros and Hansen (2008): sep-CMA-ES needs of the order of 10⁴
+    // evaluations here; full CMA-ES, which must learn an n × n matrix at rate c_μ ~ 1/n², a
+    // few times as many.
+    let n = 40;
+    let p = TestProblem {
+        function: ellipsoid,
+        bounds: Bounds::uniform(n, -5.0, 5.0).unwrap(),
+    };
+    let x0 = vec![2.0; n];
+    let settings = |diagonal| CmaesSettings {
+        sigma0: 0.2,
+        diagonal,
+        ..Default::default()
+    };
+    let run = |diagonal, seed| {
+        let o = Cmaes::new(settings(diagonal), p.bounds().clone(), &x0, seed).unwrap();
+        evaluations_to(o, &p, 1e-8, 200_000)
+    };
+    let sep = run(true, 5).expect("sep-CMA-ES reaches 1e-8");
+    let full = run(false, 5).expect("CMA-ES reaches 1e-8");
+    eprintln!("ellipsoid n = 40 to 1e-8: sep-CMA-ES {sep}, CMA-ES {full} evaluations");
+    assert!(sep < 40_000, "sep-CMA-ES took {sep}");
+    assert!(2 * sep < full, "sep {sep} against full {full}");
+    // On a non-separable function it still converges (more slowly): Rosenbrock in 4-D.
+    let q = TestProblem {
+        function: rosenbrock,
+        bounds: Bounds::uniform(4, -5.0, 5.0).unwrap(),
+    };
+    let o = Cmaes::new(
+        CmaesSettings {
+            sigma0: 0.1,
+            diagonal: true,
+            ..Default::default()
+        },
+        q.bounds().clone(),
+        &[0.0; 4],
+        9,
+    )
+    .unwrap();
+    assert!(evaluations_to(o, &q, 1e-8, 100_000).is_some());
 }
 
 #[test]

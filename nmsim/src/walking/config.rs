@@ -138,6 +138,8 @@ struct RawOptimizer {
     #[serde(default)]
     population: Option<Spanned<i64>>,
     #[serde(default)]
+    diagonal: Option<Spanned<bool>>,
+    #[serde(default)]
     step: Option<Spanned<f64>>,
     #[serde(default)]
     max_lambda: Option<Spanned<f64>>,
@@ -485,11 +487,15 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         if let Some(v) = &o.stagnation_iterations {
             s.stagnation_generations = c.count("optimizer.stagnation_iterations", v, 1)?;
         }
+        if let Some(v) = &o.diagonal {
+            s.diagonal = *v.get_ref();
+        }
         OptimizerConfig::Cmaes(s)
     } else {
         for (key, v) in [
             ("sigma0", o.sigma0.as_ref().map(|v| v.span())),
             ("population", o.population.as_ref().map(|v| v.span())),
+            ("diagonal", o.diagonal.as_ref().map(|v| v.span())),
         ] {
             c.not_for(
                 &format!("optimizer.{key}"),
@@ -784,6 +790,16 @@ source = "standing"
             panic!("cmaes");
         };
         assert_eq!(s.sigma0, 0.1);
+        assert!(!s.diagonal, "full CMA-ES unless asked");
+        let sep = parse_config(
+            &GOOD.replace("sigma0 = 0.1", "sigma0 = 0.1\ndiagonal = true"),
+            Path::new("/tmp/runs/config.toml"),
+        )
+        .unwrap();
+        let OptimizerConfig::Cmaes(s) = &sep.optimizer else {
+            panic!("cmaes");
+        };
+        assert!(s.diagonal);
     }
 
     #[test]
@@ -812,6 +828,13 @@ source = "standing"
             "/tmp/runs/config.toml:8:9: `parametrisation.nodes` is 1; expected an integer ≥ 2"
         );
         assert!(err(&GOOD.replace("nodes = 6\n", "")).contains("needs `nodes`"));
+        let typed = err(&GOOD.replace("sigma0 = 0.1", "diagonal = 1"));
+        assert!(
+            typed.starts_with(
+                "/tmp/runs/config.toml:12:12: invalid type: integer `1`, expected a boolean"
+            ),
+            "{typed}"
+        );
         assert!(err(&GOOD.replace("sigma0 = 0.1", "step = 0.1"))
             .contains("`optimizer.step` does not apply to method = \"cmaes\""));
         assert!(
