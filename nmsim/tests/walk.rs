@@ -94,6 +94,7 @@ fn the_example_walk_writes_its_files_and_a_summary_that_says_it_fell() {
         "joint_angles.png",
         "stick_figure.png",
         "emg_timing.png",
+        "final_posture_error.png",
     ] {
         let bytes = std::fs::read(out_dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         if file.ends_with(".png") {
@@ -119,6 +120,7 @@ fn the_example_walk_writes_its_files_and_a_summary_that_says_it_fell() {
         "toe_offs_s",
         "heel_strikes_s",
         "analysis_window",
+        "final_posture_error_deg",
     ] {
         assert!(s.get(key).is_some(), "summary has no `{key}`: {s}");
     }
