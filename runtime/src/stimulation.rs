@@ -39,6 +39,32 @@ pub struct StimulationProfile {
     pub ramp: f64,
 }
 
+/// `x.rem_euclid(p)` for `p > 0`, bit for bit, without the libm `fmod` call when
+/// `|x| < 2p` (a walking simulation's times against its stride: 90 muscles ask at every
+/// derivative, and `fmod` was 2 % of a walk's CPU time, the profile's arithmetic around it 5 %).
+///
+/// `f64::rem_euclid` is `r = x % p; if r < 0 { r + p } else { r }`. The remainder `x % p` is
+/// exact; for `|x| < p` it is `x` itself, and for `p ≤ |x| < 2p` it is `±(|x| − p)`, which is
+/// exact by Sterbenz's lemma (`p/2 ≤ |x| ≤ 2p`); anything else (and NaN, ±∞) goes to `%`. The
+/// correction is the same expression, so every result has the bits of `rem_euclid`'s
+/// (tested over random and edge values).
+#[inline]
+pub fn periodic_remainder(x: f64, p: f64) -> f64 {
+    let a = x.abs();
+    let r = if a < p {
+        x
+    } else if a < 2.0 * p {
+        (a - p).copysign(x)
+    } else {
+        x % p
+    };
+    if r < 0.0 {
+        r + p
+    } else {
+        r
+    }
+}
+
 impl StimulationProfile {
     /// A rectangular profile (no ramp).
     pub fn new(onset: f64, offset: f64, amplitude: f64, period: f64) -> Self {
@@ -57,7 +83,7 @@ impl StimulationProfile {
         if d >= self.period {
             self.period
         } else if d < 0.0 {
-            d.rem_euclid(self.period)
+            periodic_remainder(d, self.period)
         } else {
             d
         }
@@ -89,7 +115,7 @@ impl StimulationProfile {
             return amplitude;
         }
         // Time since the onset of this cycle's pulse, in [0, period).
-        let tau = (t - self.onset).rem_euclid(self.period);
+        let tau = periodic_remainder(t - self.onset, self.period);
         let ramp = if self.ramp > 0.0 {
             self.ramp.min(0.5 * self.period)
         } else {
@@ -292,7 +318,7 @@ impl PiecewiseLinearProfile {
         if k == 0 || !self.period.is_finite() || self.period <= 0.0 || !t.is_finite() {
             return 0.0;
         }
-        let s = ((t - self.phase) / self.period).rem_euclid(1.0) * k as f64;
+        let s = periodic_remainder((t - self.phase) / self.period, 1.0) * k as f64;
         let i = (s.floor() as usize).min(k - 1);
         let w = s - i as f64;
         let clamp = |v: f64| if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
@@ -522,6 +548,64 @@ fn edit_distance(a: &str, b: &str) -> usize {
         std::mem::swap(&mut previous, &mut current);
     }
     previous[b.len()]
+}
+
+#[cfg(test)]
+mod remainder_tests {
+    use super::periodic_remainder;
+    use proptest::prelude::*;
+
+    fn same(x: f64, p: f64) {
+        let (a, b) = (periodic_remainder(x, p), x.rem_euclid(p));
+        assert!(
+            a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+            "x = {x:e}, p = {p:e}: {a:e} against rem_euclid's {b:e}"
+        );
+    }
+
+    #[test]
+    fn edges_have_rem_euclids_bits() {
+        for p in [1.12, 1.0, 0.56, 3.0e-300, 1.0e300, f64::MAX, 5e-324] {
+            for x in [
+                0.0,
+                -0.0,
+                p,
+                -p,
+                2.0 * p,
+                -2.0 * p,
+                p * (1.0 - f64::EPSILON),
+                -p * (1.0 - f64::EPSILON),
+                p * (1.0 + f64::EPSILON),
+                -p * (1.0 + f64::EPSILON),
+                2.0 * p * (1.0 - f64::EPSILON),
+                -2.0 * p * (1.0 - f64::EPSILON),
+                1e-320,
+                -1e-320,
+                f64::MAX,
+                f64::MIN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NAN,
+            ] {
+                same(x, p);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn random_values_have_rem_euclids_bits(x in -10.0f64..10.0, p in 0.01f64..3.0) {
+            same(x, p);
+            same(x * 1e-3, p);
+            same(x * 1e3, p);
+        }
+
+        #[test]
+        fn any_bits_have_rem_euclids_bits(x in any::<f64>(), p in 1e-300f64..1e300) {
+            same(x, p);
+        }
+    }
 }
 
 #[cfg(test)]
