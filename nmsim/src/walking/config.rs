@@ -904,6 +904,24 @@ source = "standing"
             };
             assert!(f.ends_with(format!("kudo2seg-{name}/run/best_stimulation.csv")));
         }
+        // The restarts: the same set-up and objective from the first runs' bests, a smaller σ₀.
+        for (name, base) in [("thesis", &thesis), ("pwl", &pwl)] {
+            let r =
+                read_config(&root.join(format!("kudo2seg-{name}-restart/config.toml"))).unwrap();
+            assert_eq!(r.objective_settings(), base.objective_settings());
+            assert_eq!(r.simulation_settings(), base.simulation_settings());
+            assert_eq!((r.form, r.period), (base.form, base.period));
+            let (OptimizerConfig::Cmaes(a), OptimizerConfig::Cmaes(b)) =
+                (&r.optimizer, &base.optimizer)
+            else {
+                panic!("CMA-ES runs");
+            };
+            assert_eq!((a.sigma0, a.population), (0.005, b.population));
+            let StartGuess::File(f) = &r.start else {
+                panic!("the restarts start from a file");
+            };
+            assert!(f.ends_with(format!("kudo2seg-{name}/run/best_stimulation.csv")));
+        }
     }
 
     #[test]
