@@ -5,8 +5,8 @@
 
 use clap::{Parser, Subcommand};
 use nmsim::commands::{
-    compare_runs, eval, export, list, objective, optimize, segments, simulate, stand, torque_angle,
-    walk,
+    compare_runs, eval, export, list, objective, optimize, probe_sigma, segments, simulate, stand,
+    torque_angle, walk,
 };
 use nmsim::trunk_cli;
 use std::process::ExitCode;
@@ -51,6 +51,9 @@ enum Command {
     /// Optimise the muscle stimulation for walking (thesis chapter 6) as a run configuration
     /// file says, with a checkpoint after every generation (--resume continues a run).
     Optimize(optimize::OptimizeArgs),
+    /// Score candidates around a run's starting point at several step sizes (to choose
+    /// CMA-ES's sigma0): the objective's quartiles per step size, how many beat the start.
+    ProbeSigma(probe_sigma::ProbeSigmaArgs),
     /// Draw several optimisation runs' convergence on one figure (best J, the best's RMS_ang
     /// and energy against the thesis's figures) and print where each stands.
     CompareRuns(compare_runs::CompareRunsArgs),
@@ -75,6 +78,7 @@ fn main() -> ExitCode {
         Command::TorqueAngle(args) => torque_angle::run(&args, &mut stdout),
         Command::Objective(args) => objective::run(&args, &mut stdout),
         Command::Optimize(args) => optimize::run(&args, &mut stdout),
+        Command::ProbeSigma(args) => probe_sigma::run(&args, &mut stdout),
         Command::CompareRuns(args) => compare_runs::run(&args, &mut stdout),
         Command::Walk(args) => walk::run(&args, &mut stdout),
         Command::Trunk(args) => {

@@ -178,3 +178,73 @@ fn bad_configuration_files_name_the_file_place_and_expectation() {
         assert!(err.starts_with(&expected), "{err}\nexpected: {expected}");
     }
 }
+
+/// A tiny configuration that needs no shared data: the standing posture, the middle of every
+/// range as the start, 0.02 s simulated.
+fn standing_config(dir: &Path) -> PathBuf {
+    let text = r#"model = "kudo2seg"
+seed = 3
+
+[parametrisation]
+form = "thesis"
+
+[optimizer]
+method = "cmaes"
+sigma0 = 0.01
+
+[simulation]
+duration_s = 0.02
+
+[initial_state]
+source = "standing"
+"#;
+    let path = dir.join("standing.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn probe_sigma_prints_one_row_per_step_size_the_same_on_any_thread_count() {
+    let dir = scratch("probe");
+    let config = standing_config(&dir);
+    let probe = |threads: &str, json: &str| {
+        ok(nmsim()
+            .args(["probe-sigma", config.to_str().unwrap(), "--samples", "3"])
+            .args(["--sigmas", "0.001,0.1", "--seed", "5", "--threads", threads])
+            .args(["--json", dir.join(json).to_str().unwrap()])
+            .output()
+            .unwrap())
+    };
+    let one = probe("1", "one.json");
+    let two = probe("2", "two.json");
+    // Everything but the evaluator's thread count and the JSON file's name.
+    let body = |s: &str| {
+        s.lines()
+            .skip(1)
+            .filter(|l| !l.starts_with("wrote "))
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(body(&one), body(&two), "{one}\n{two}");
+    let rows: Vec<&str> = one
+        .lines()
+        .filter(|l| l.trim_start().starts_with("0.001") || l.trim_start().starts_with("0.1"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{one}");
+    assert!(one.contains("start: J = "), "{one}");
+    let a = std::fs::read_to_string(dir.join("one.json")).unwrap();
+    let b = std::fs::read_to_string(dir.join("two.json")).unwrap();
+    assert_eq!(a, b);
+    let json: serde_json::Value = serde_json::from_str(&a).unwrap();
+    assert_eq!(json["probes"].as_array().unwrap().len(), 2);
+    assert_eq!(json["probes"][1]["objectives"].as_array().unwrap().len(), 3);
+
+    let bad = nmsim()
+        .args(["probe-sigma", config.to_str().unwrap(), "--sigmas", "0.01,-1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(msg.contains("--sigmas has -1; expected positive fractions"), "{msg}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -7,6 +7,7 @@ pub mod inverse_motion;
 pub mod list;
 pub mod objective;
 pub mod optimize;
+pub mod probe_sigma;
 pub mod segments;
 pub mod simulate;
 pub mod stand;

@@ -99,7 +99,7 @@ pub fn batch_evaluator<'p, P: Problem>(
 }
 
 /// The starting point of a new run.
-fn start_point(
+pub fn start_point(
     config: &RunConfig,
     param: &Parametrisation,
 ) -> anyhow::Result<(Vec<f64>, Vec<String>)> {
