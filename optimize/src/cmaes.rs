@@ -16,7 +16,7 @@
 //! diagonal form learns one scale per parameter about 45 times faster, at the price of no
 //! correlations.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::{reflect_into, Bounds};
@@ -306,34 +306,20 @@ impl Cmaes {
 
     fn decompose(&mut self) {
         let n = self.n;
-        if self.settings.diagonal {
-            // B = I, D = √diag(C).
-            let diag: Vec<f64> = (0..n).map(|i| self.cov[i * n + i]).collect();
-            let max = diag.iter().cloned().fold(f64::MIN, f64::max);
-            let min = diag.iter().cloned().fold(f64::MAX, f64::min);
-            if min.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !max.is_finite() {
-                self.stop = Some(format!(
-                    "diagonal covariance lost positive definiteness ({min:e} to {max:e})"
-                ));
-                return;
-            }
-            if max / min > 1e14 {
-                self.stop = Some(format!(
-                    "condition number of C above 1e14 ({:e})",
-                    max / min
-                ));
-            }
-            for (d, v) in self.eig_sqrt.iter_mut().zip(&diag) {
-                *d = v.sqrt();
-            }
-            return;
-        }
-        // Enforce symmetry against rounding before the decomposition.
-        let mut c = DMatrix::from_row_slice(n, n, &self.cov);
-        c = (&c + c.transpose()) * 0.5;
-        let eig = SymmetricEigen::new(c);
-        let vectors: DMatrix<f64> = eig.eigenvectors;
-        let values: DVector<f64> = eig.eigenvalues;
+        // The eigenvalues of C, and its eigenvectors unless C is kept diagonal (then B = I
+        // and the eigenvalues are the diagonal).
+        let (values, vectors): (Vec<f64>, Option<DMatrix<f64>>) = if self.settings.diagonal {
+            ((0..n).map(|i| self.cov[i * n + i]).collect(), None)
+        } else {
+            // Enforce symmetry against rounding before the decomposition.
+            let mut c = DMatrix::from_row_slice(n, n, &self.cov);
+            c = (&c + c.transpose()) * 0.5;
+            let eig = SymmetricEigen::new(c);
+            (
+                eig.eigenvalues.iter().copied().collect(),
+                Some(eig.eigenvectors),
+            )
+        };
         let max = values.iter().cloned().fold(f64::MIN, f64::max);
         let min = values.iter().cloned().fold(f64::MAX, f64::min);
         if min.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !max.is_finite() {
@@ -348,12 +334,14 @@ impl Cmaes {
                 max / min
             ));
         }
-        for r in 0..n {
-            for col in 0..n {
-                self.eig_vectors[r * n + col] = vectors[(r, col)];
+        if let Some(vectors) = vectors {
+            for r in 0..n {
+                for col in 0..n {
+                    self.eig_vectors[r * n + col] = vectors[(r, col)];
+                }
             }
         }
-        for (d, v) in self.eig_sqrt.iter_mut().zip(values.iter()) {
+        for (d, v) in self.eig_sqrt.iter_mut().zip(&values) {
             *d = v.sqrt();
         }
     }
