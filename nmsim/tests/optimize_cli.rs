@@ -240,11 +240,19 @@ fn probe_sigma_prints_one_row_per_step_size_the_same_on_any_thread_count() {
     assert_eq!(json["probes"][1]["objectives"].as_array().unwrap().len(), 3);
 
     let bad = nmsim()
-        .args(["probe-sigma", config.to_str().unwrap(), "--sigmas", "0.01,-1"])
+        .args([
+            "probe-sigma",
+            config.to_str().unwrap(),
+            "--sigmas",
+            "0.01,-1",
+        ])
         .output()
         .unwrap();
     assert!(!bad.status.success());
     let msg = String::from_utf8_lossy(&bad.stderr);
-    assert!(msg.contains("--sigmas has -1; expected positive fractions"), "{msg}");
+    assert!(
+        msg.contains("--sigmas has -1; expected positive fractions"),
+        "{msg}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -118,41 +118,57 @@ fn draw_panels(
     let hi = all.iter().copied().fold(0.0, f64::max);
     if lo.is_finite() && hi > 0.0 {
         let (lo, hi) = (lo * 0.8, hi * 1.25);
-        let mut chart = ChartBuilder::on(&top)
+        let mut builder = ChartBuilder::on(&top);
+        builder
             .caption("objective J against evaluations", ("sans-serif", 22))
             .margin(15)
             .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..x1, (lo..hi).log_scale())
-            .map_err(|e| fail(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("evaluations")
-            .y_desc("J")
-            .draw()
-            .map_err(|e| fail(&e))?;
-        for (label, values, colour) in [("best", best, RED), ("batch median", median, BLUE)] {
-            let pts: Vec<(f64, f64)> = evals
-                .iter()
-                .zip(values)
-                .filter(|(_, y)| y.is_finite() && **y > 0.0)
-                .map(|(x, y)| (*x, *y))
-                .collect();
-            chart
-                .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
-                .map_err(|e| fail(&e))?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
+            .y_label_area_size(70);
+        // The same panel on a log axis, or a linear one when J spans less than a decade (a log
+        // axis would then have no labelled tick).
+        macro_rules! j_panel {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc("evaluations")
+                    .y_desc("J")
+                    .draw()
+                    .map_err(|e| fail(&e))?;
+                for (label, values, colour) in [("best", best, RED), ("batch median", median, BLUE)]
+                {
+                    let pts: Vec<(f64, f64)> = evals
+                        .iter()
+                        .zip(values)
+                        .filter(|(_, y)| y.is_finite() && **y > 0.0)
+                        .map(|(x, y)| (*x, *y))
+                        .collect();
+                    chart
+                        .draw_series(LineSeries::new(pts, colour.stroke_width(2)))
+                        .map_err(|e| fail(&e))?
+                        .label(label)
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                        });
+                }
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(|e| fail(&e))?;
+            }};
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| fail(&e))?;
+        if log_axis_labelled(lo, hi) {
+            j_panel!(builder
+                .build_cartesian_2d(0.0..x1, (lo..hi).log_scale())
+                .map_err(|e| fail(&e))?);
+        } else {
+            j_panel!(builder
+                .build_cartesian_2d(0.0..x1, lo..hi)
+                .map_err(|e| fail(&e))?);
+        }
     }
     let ys: Vec<f64> = weighted
         .iter()
@@ -279,7 +295,13 @@ impl RunHistory {
     }
 }
 
-/// Draws `out` (PNG): for each run its best objective (log scale), and the best candidate's
+/// Whether a log axis over `[lo, hi]` gets labelled ticks: plotters labels the powers of ten,
+/// and a range spanning a factor of ten always holds one.
+fn log_axis_labelled(lo: f64, hi: f64) -> bool {
+    lo > 0.0 && hi / lo >= 10.0
+}
+
+/// Draws `out` (PNG): for each run its best objective (log scale when it spans a decade), and the best candidate's
 /// RMS_ang and gross energy per metre with the thesis's 7° and 8.5 J/(kg·m) dashed, against
 /// simulations. Written beside and renamed.
 pub fn draw_comparison(runs: &[RunHistory], out: &Path) -> anyhow::Result<()> {
@@ -373,9 +395,14 @@ pub fn draw_comparison(runs: &[RunHistory], out: &Path) -> anyhow::Result<()> {
                         .map_err(|e| fail(&e))?;
                 }};
             }
-            if log {
+            if log && log_axis_labelled(lo * 0.8, hi * 1.25) {
                 finish!(chart
                     .build_cartesian_2d(0.0..x1, (lo * 0.8..hi * 1.25).log_scale())
+                    .map_err(|e| fail(&e))?);
+            } else if log {
+                // Less than a decade: a log axis would have no labelled tick.
+                finish!(chart
+                    .build_cartesian_2d(0.0..x1, lo * 0.95..hi * 1.05)
                     .map_err(|e| fail(&e))?);
             } else {
                 finish!(chart
@@ -388,4 +415,19 @@ pub fn draw_comparison(runs: &[RunHistory], out: &Path) -> anyhow::Result<()> {
     std::fs::rename(&tmp, out)
         .map_err(|e| anyhow::anyhow!("cannot write `{}`: {e}", out.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::log_axis_labelled;
+
+    #[test]
+    fn a_log_axis_only_when_it_spans_a_decade() {
+        // A walking run late on: J 18 to 60, no power of ten inside, so a linear axis.
+        assert!(!log_axis_labelled(14.4, 75.0));
+        // Early on, with falls at 1000 and more.
+        assert!(log_axis_labelled(15.0, 3750.0));
+        assert!(log_axis_labelled(10.0, 100.0));
+        assert!(!log_axis_labelled(0.0, 100.0));
+    }
 }
