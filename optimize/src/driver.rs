@@ -303,7 +303,9 @@ fn drive<O: Optimizer, E: BatchEvaluator + ?Sized>(
                 cp.best = Some(BestCandidate {
                     x: x.clone(),
                     value: v,
-                    terms: r.terms.clone(),
+                    // The run's own terms: a run resumed by code that reports more terms
+                    // (appended) keeps the names and columns it started with.
+                    terms: r.terms.iter().take(cp.term_names.len()).copied().collect(),
                     term_names: cp.term_names.clone(),
                     evaluation: cp.evaluations + k as u64 + 1,
                 });

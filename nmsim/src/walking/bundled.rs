@@ -16,11 +16,12 @@ pub struct BundledWalk {
 /// The file `nmsim optimize` writes its best candidate to, in the run's folder.
 pub const BEST_STIMULATION: &str = "best_stimulation.csv";
 
-/// The bundled result: the thesis's parametrisation of kudo2seg, optimised by `nmsim optimize
-/// optimizations/kudo2seg-thesis/config.toml`. Changing the bundled result is changing this
-/// one constant.
+/// The bundled result: the thesis's parametrisation of kudo2seg on the thesis's objective,
+/// optimised by `nmsim optimize optimizations/kudo2seg-thesis-from-tracking/config.toml` (the
+/// last run of the chain in `optimizations/README.md`). Changing the bundled result is
+/// changing this one constant.
 pub const BUNDLED_WALK: BundledWalk = BundledWalk {
-    config: "optimizations/kudo2seg-thesis/config.toml",
+    config: "optimizations/kudo2seg-thesis-from-tracking/config.toml",
 };
 
 impl BundledWalk {
