@@ -212,25 +212,31 @@ mod tests {
 
     #[test]
     fn perturbations_stay_in_the_box_and_scale_with_sigma() {
-        let lower = [0.0, -1.0];
-        let upper = [1.12, 1.0];
+        // A narrow box (reflections happen at σ = 1) and a wide one (none at σ ≤ 1e-2).
+        let lower = [0.0, -100.0];
+        let upper = [1.12, 100.0];
         let x0 = [0.5, 0.0];
-        let mut rng = Stream::new(3);
-        let small = perturbations(&x0, &lower, &upper, 1e-3, 200, &mut rng);
-        let mut rng = Stream::new(3);
-        let large = perturbations(&x0, &lower, &upper, 1.0, 200, &mut rng);
-        for x in small.iter().chain(&large) {
+        let draw = |sigma| perturbations(&x0, &lower, &upper, sigma, 200, &mut Stream::new(3));
+        let (small, medium, large) = (draw(1e-3), draw(1e-2), draw(1.0));
+        for x in small.iter().chain(&medium).chain(&large) {
             for i in 0..2 {
                 assert!(x[i] >= lower[i] && x[i] <= upper[i], "{x:?}");
             }
         }
-        // The same normals: inside the box the small step is the large one scaled by 1e-3.
-        let d = (small[0][1] - x0[1]) / 1e-3;
-        let raw = large[0][1] - x0[1];
-        if raw.abs() < 1.0 {
-            assert!((d - raw).abs() < 1e-9, "{d} {raw}");
+        // The same normals: away from the bounds a step is σ·(upper − lower)·z.
+        for (a, b) in small.iter().zip(&medium) {
+            let za = (a[1] - x0[1]) / (1e-3 * 200.0);
+            let zb = (b[1] - x0[1]) / (1e-2 * 200.0);
+            assert!((za - zb).abs() < 1e-9, "{za} {zb}");
         }
         let spread = small.iter().map(|x| (x[0] - 0.5).abs()).fold(0.0, f64::max);
-        assert!(spread > 0.0 && spread < 5e-3, "{spread}");
+        assert!(spread > 0.0 && spread < 5e-3 * 1.12, "{spread}");
+        // At σ = 1 the narrow coordinate, reflected at both ends, fills its box.
+        let (lo, hi) = large
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                (l.min(x[0]), h.max(x[0]))
+            });
+        assert!(lo < 0.1 && hi > 1.0, "{lo} {hi}");
     }
 }
