@@ -441,7 +441,7 @@ pub fn report(
             "rss_head_acceleration_m_per_s2": terms.rss_head_acceleration,
             "head_angular_displacement_deg": terms.head_angular_displacement_deg,
         },
-        "weights": {"c1": w.rms_ang, "c2": w.energy, "c3": w.head_acceleration, "c4": w.head_excursion, "c_rms_motion": w.rms_ang_motion},
+        "weights": crate::walking::summary::weights_json(w),
         "weighted_terms": {
             "rms_ang": weighted(w.rms_ang, terms.rms_ang_deg),
             "energy": weighted(w.energy, terms.energy_gross_per_metre),

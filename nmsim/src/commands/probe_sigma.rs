@@ -14,9 +14,8 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
-use optimize::evaluate::reflect_into;
 use optimize::rng::Stream;
-use optimize::Problem;
+use optimize::{Bounds, Problem};
 
 use super::optimize::{batch_evaluator, start_point};
 use crate::walking::config::read_config;
@@ -77,21 +76,23 @@ impl SigmaProbe {
 }
 
 /// The perturbed candidates at `sigma` around `x0` (parameter units), `samples` of them, from
-/// `rng`, reflected into `[lower, upper]`.
+/// `rng`, reflected into `bounds` ([`Bounds::reflect`], as CMA-ES reflects its samples).
 pub fn perturbations(
     x0: &[f64],
-    lower: &[f64],
-    upper: &[f64],
+    bounds: &Bounds,
     sigma: f64,
     samples: usize,
     rng: &mut Stream,
 ) -> Vec<Vec<f64>> {
     (0..samples)
         .map(|_| {
-            x0.iter()
-                .zip(lower.iter().zip(upper))
-                .map(|(&x, (&lo, &hi))| reflect_into(x + sigma * (hi - lo) * rng.normal(), lo, hi))
-                .collect()
+            let mut x: Vec<f64> = x0
+                .iter()
+                .zip(bounds.lower.iter().zip(&bounds.upper))
+                .map(|(&x, (&lo, &hi))| x + sigma * (hi - lo) * rng.normal())
+                .collect();
+            bounds.reflect(&mut x);
+            x
         })
         .collect()
 }
@@ -140,14 +141,7 @@ pub fn run(args: &ProbeSigmaArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut rng = Stream::new(args.seed);
     let mut probes = Vec::new();
     for &sigma in &args.sigmas {
-        let batch = perturbations(
-            &x0,
-            &bounds.lower,
-            &bounds.upper,
-            sigma,
-            args.samples,
-            &mut rng,
-        );
+        let batch = perturbations(&x0, bounds, sigma, args.samples, &mut rng);
         let results = evaluator.evaluate_batch(&batch);
         let falls = results
             .iter()
@@ -216,7 +210,8 @@ mod tests {
         let lower = [0.0, -100.0];
         let upper = [1.12, 100.0];
         let x0 = [0.5, 0.0];
-        let draw = |sigma| perturbations(&x0, &lower, &upper, sigma, 200, &mut Stream::new(3));
+        let bounds = Bounds::new(lower.to_vec(), upper.to_vec()).unwrap();
+        let draw = |sigma| perturbations(&x0, &bounds, sigma, 200, &mut Stream::new(3));
         let (small, medium, large) = (draw(1e-3), draw(1e-2), draw(1.0));
         for x in small.iter().chain(&medium).chain(&large) {
             for i in 0..2 {

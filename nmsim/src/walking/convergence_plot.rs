@@ -151,13 +151,7 @@ fn draw_panels(
                             PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                         });
                 }
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(|e| fail(&e))?;
+                legend(&mut chart).map_err(|e| fail(&e))?;
             }};
         }
         if log_axis_labelled(lo, hi) {
@@ -201,13 +195,7 @@ fn draw_panels(
                     PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| fail(&e))?;
+        legend(&mut chart).map_err(|e| fail(&e))?;
     }
     root.present().map_err(|e| fail(&e))?;
     Ok(())
@@ -293,6 +281,18 @@ impl RunHistory {
             last("n_steps")
         )
     }
+}
+
+/// The series legend of every panel here: upper right, on a translucent white box.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
 }
 
 /// Whether a log axis over `[lo, hi]` gets labelled ticks: plotters labels the powers of ten,
@@ -386,13 +386,7 @@ pub fn draw_comparison(runs: &[RunHistory], out: &Path) -> anyhow::Result<()> {
                                 PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1))
                             });
                     }
-                    chart
-                        .configure_series_labels()
-                        .position(SeriesLabelPosition::UpperRight)
-                        .background_style(WHITE.mix(0.85))
-                        .border_style(BLACK)
-                        .draw()
-                        .map_err(|e| fail(&e))?;
+                    legend(&mut chart).map_err(|e| fail(&e))?;
                 }};
             }
             if log && log_axis_labelled(lo * 0.8, hi * 1.25) {

@@ -7,6 +7,11 @@ use super::analysis::{AnalysisWindow, GaitEvents, WindowKind};
 use super::WalkRecord;
 use serde_json::{json, Value};
 
+/// The objective's weights under their configuration keys (`c1`..`c4`, `c_rms_motion`).
+pub fn weights_json(w: &runtime::walking::Weights) -> Value {
+    json!({"c1": w.rms_ang, "c2": w.energy, "c3": w.head_acceleration, "c4": w.head_excursion, "c_rms_motion": w.rms_ang_motion})
+}
+
 /// The summary of `rec`.
 pub fn summary(rec: &WalkRecord, events: &GaitEvents, window: &AnalysisWindow) -> Value {
     let terms = &rec.terms;
@@ -55,7 +60,7 @@ pub fn summary(rec: &WalkRecord, events: &GaitEvents, window: &AnalysisWindow) -
             "fall": terms.fall_penalty,
             "low_pelvis": terms.low_pelvis_penalty,
         },
-        "weights": {"c1": w.rms_ang, "c2": w.energy, "c3": w.head_acceleration, "c4": w.head_excursion, "c_rms_motion": w.rms_ang_motion},
+        "weights": weights_json(w),
         "step_rule": {"min_step_time_s": rec.objective_settings.step_rule.min_step_time},
         "fell": terms.fall.is_some(),
         "fall": terms.fall.as_ref().map(|f| json!({"t_s": f.t, "reason": f.reason.to_string()})),

@@ -49,7 +49,7 @@
 use crate::muscle::energy::MusclePower;
 use model_ir::tree::Mat3;
 
-use super::segment_angles::{rms_difference, SegmentAngles, TargetMotion};
+use super::segment_angles::{angle_differences, rms_difference, rms_of, TargetMotion};
 use super::trajectory::Trajectory;
 
 /// The feet.
@@ -264,7 +264,7 @@ pub struct ObjectiveTerms {
     /// What RMS_ang is made of: the final posture minus the target, angle by angle (deg,
     /// wrapped to (−180°, 180°]), in [`SEGMENTS`](super::segment_angles::SEGMENTS) ×
     /// [`AXES`](super::segment_angles::AXES) order.
-    pub final_angle_error_deg: Option<SegmentAngles>,
+    pub final_angle_error_deg: Option<super::segment_angles::SegmentAngles>,
     /// Gross energy per metre, the `J` term (J/(kg·m)).
     pub energy_gross_per_metre: Option<f64>,
     /// Energy per metre net of the basal rate (J/(kg·m)).
@@ -583,16 +583,9 @@ pub fn evaluate(
         }
         a
     };
-    let final_target = target.at(1.0);
-    terms.rms_ang_deg = Some(rms_difference(&final_angles, &final_target).to_degrees());
-    let mut error = [[0.0; 3]; 11];
-    for (s, seg) in error.iter_mut().enumerate() {
-        for (j, v) in seg.iter_mut().enumerate() {
-            *v = super::segment_angles::angle_difference(final_angles[s][j], final_target[s][j])
-                .to_degrees();
-        }
-    }
-    terms.final_angle_error_deg = Some(error);
+    let final_error = angle_differences(&final_angles, &target.at(1.0));
+    terms.rms_ang_deg = Some(rms_of(&final_error).to_degrees());
+    terms.final_angle_error_deg = Some(final_error.map(|seg| seg.map(f64::to_degrees)));
     let mut sum_sq = 0.0;
     for k in 0..=k_end {
         let tau = if t_end > 0.0 {

@@ -76,16 +76,23 @@ pub fn angle_difference(x: f64, y: f64) -> f64 {
     }
 }
 
-/// RMS (rad) of the 33 wrapped differences `θ − θ_target` (equation 6.1).
-pub fn rms_difference(angles: &SegmentAngles, target: &SegmentAngles) -> f64 {
+/// The 33 wrapped differences `θ − θ_target` (rad), angle by angle.
+pub fn angle_differences(angles: &SegmentAngles, target: &SegmentAngles) -> SegmentAngles {
+    std::array::from_fn(|s| std::array::from_fn(|k| angle_difference(angles[s][k], target[s][k])))
+}
+
+/// RMS (rad) of 33 differences, as [`angle_differences`] gives them.
+pub fn rms_of(differences: &SegmentAngles) -> f64 {
     let mut sum = 0.0;
-    for (s, t) in angles.iter().zip(target) {
-        for k in 0..3 {
-            let d = angle_difference(s[k], t[k]);
-            sum += d * d;
-        }
+    for d in differences.iter().flatten() {
+        sum += d * d;
     }
     (sum / N_ANGLES as f64).sqrt()
+}
+
+/// RMS (rad) of the 33 wrapped differences `θ − θ_target` (equation 6.1).
+pub fn rms_difference(angles: &SegmentAngles, target: &SegmentAngles) -> f64 {
+    rms_of(&angle_differences(angles, target))
 }
 
 /// The segment angles of the left-right mirror image of a posture: reflecting through the
