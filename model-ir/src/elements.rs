@@ -19,6 +19,9 @@ pub struct MuscleParameters {
     pub l_ce_opt: f64,
     /// Tendon slack length `L_slack` (m).
     pub l_slack: f64,
+    /// Length whose 4 % stretch gives `F_max` in the tendon law (m), the model file's
+    /// `tendon_reference_length`; `None` for `l_slack`.
+    pub see_reference_length: Option<f64>,
     /// Pennation angle `α` (rad), constant.
     pub pennation: f64,
     /// Fraction of fast-twitch fibres, `%FT / 100`, in `[0, 1]`.

@@ -768,3 +768,40 @@ fn columns_count_characters_not_bytes() {
         &["`com`[0] must be a number, found a string"],
     );
 }
+
+/// `VALID` with one muscle from the thigh to the shank, with `extra` lines in its table.
+fn with_muscle(extra: &str) -> String {
+    format!(
+        "{VALID}\n[[muscles]]\nname = \"vas\"\nfmax = 1000.0\noptimal_fiber_length = 0.1\n\
+         tendon_slack_length = 0.2\npennation_deg = 3.0\nfast_twitch = 0.5\n{extra}\
+         path = [{{ body = \"thigh\", position = [0.03, -0.1, 0] }}, \
+         {{ body = \"shank\", position = [0.04, 0.0, 0] }}]\n"
+    )
+}
+
+#[test]
+fn tendon_reference_length_defaults_to_the_slack_length_and_must_be_positive() {
+    let lowered = |source: &str| {
+        let model = parse(source, "m.toml").expect("valid");
+        let tree = model.tree();
+        model.force_elements(&tree).muscles[0].params
+    };
+    let p = lowered(&with_muscle(""));
+    assert_eq!((p.l_slack, p.see_reference_length), (0.2, None));
+    let p = lowered(&with_muscle("tendon_reference_length = 0.35\n"));
+    assert_eq!((p.l_slack, p.see_reference_length), (0.2, Some(0.35)));
+    for bad in ["0", "-0.02"] {
+        let source = with_muscle(&format!("tendon_reference_length = {bad}\n"));
+        let line = source
+            .lines()
+            .position(|l| l.starts_with("tendon_reference_length"))
+            .unwrap()
+            + 1;
+        assert_single(
+            &source,
+            line,
+            27,
+            &["muscle `vas`: `tendon_reference_length` must be positive"],
+        );
+    }
+}

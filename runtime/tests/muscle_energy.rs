@@ -170,7 +170,7 @@ fn heat_is_never_negative_and_isometric_work_is_zero() {
 /// Elastic energy (J) stored in the SEE of `p` stretched by `stretch` beyond slack:
 /// `∫ F_max (x/(u L_s))² dx = F_max x³ / (3 (u L_s)²)`.
 fn see_energy(p: &MuscleParams, stretch: f64) -> f64 {
-    let s = SEE_STRAIN_AT_FMAX * p.l_slack;
+    let s = SEE_STRAIN_AT_FMAX * p.see_length();
     if stretch > 0.0 {
         p.fmax * stretch.powi(3) / (3.0 * s * s)
     } else {

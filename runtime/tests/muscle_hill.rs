@@ -304,6 +304,32 @@ fn eccentric_branch_is_the_hyperbola_with_force_asymptote_f_asympt() {
 }
 
 #[test]
+fn tendon_reference_length_sets_the_tendon_strain_scale() {
+    // 5.10 with the stretch measured against `see_reference_length`: F_max at 4 % of it,
+    // a quarter of F_max at 2 %, and slack below L_slack as before.
+    let p = muscles()[0].1;
+    assert_eq!((p.see_reference_length, p.see_length()), (None, p.l_slack));
+    let compliant = MuscleParams {
+        see_reference_length: Some(3.0 * p.l_slack),
+        ..p
+    };
+    let (l, cos_a) = (p.l_ce_opt, p.pennation.cos());
+    let at = |stretch: f64| compliant.l_slack + stretch + l * cos_a;
+    let f = |stretch: f64| tendon_force(&compliant, l, at(stretch));
+    assert!((f(0.04 * 3.0 * p.l_slack) - p.fmax).abs() < 1e-9 * p.fmax);
+    assert!((f(0.02 * 3.0 * p.l_slack) - 0.25 * p.fmax).abs() < 1e-9 * p.fmax);
+    assert!((tendon_force(&p, l, at(0.04 * p.l_slack)) - p.fmax).abs() < 1e-9 * p.fmax);
+    assert_eq!(f(-1e-6), 0.0);
+    let e = MuscleParams {
+        see_reference_length: Some(0.0),
+        ..p
+    }
+    .check()
+    .unwrap_err();
+    assert_eq!(e.field, "see_reference_length");
+}
+
+#[test]
 fn parameter_check_names_the_bad_field() {
     for (_, p) in muscles() {
         assert_eq!(p.check(), Ok(()));

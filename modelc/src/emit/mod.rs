@@ -168,6 +168,13 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let muscle_params = eqs.elements.muscles.iter().map(|m| {
         let p = &m.params;
         let (fmax, l_ce_opt, l_slack) = (float(p.fmax), float(p.l_ce_opt), float(p.l_slack));
+        let see_reference_length = match p.see_reference_length {
+            Some(l) => {
+                let l = float(l);
+                quote!(Some(#l))
+            }
+            None => quote!(None),
+        };
         let (pennation, ft, mass) = (
             float(p.pennation),
             float(p.fast_twitch_fraction),
@@ -177,6 +184,7 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             fmax: #fmax,
             l_ce_opt: #l_ce_opt,
             l_slack: #l_slack,
+            see_reference_length: #see_reference_length,
             pennation: #pennation,
             fast_twitch_fraction: #ft,
             mass: #mass,

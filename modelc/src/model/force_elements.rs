@@ -14,6 +14,9 @@ pub struct MuscleDecl {
     pub fmax: Option<f64>,
     pub optimal_fiber_length: Option<f64>,
     pub tendon_slack_length: Option<f64>,
+    /// `Some(None)` when the field is absent (then `tendon_slack_length` is used), `None`
+    /// when it was given but invalid (reported).
+    pub tendon_reference_length: Option<Option<f64>>,
     pub pennation_deg: Option<f64>,
     pub fast_twitch: Option<f64>,
     pub mass: Option<f64>,
@@ -48,6 +51,9 @@ pub struct Muscle {
     pub fmax: f64,
     pub optimal_fiber_length: f64,
     pub tendon_slack_length: f64,
+    /// The length the tendon's 4 % strain at `F_max` refers to (m); `None` (absent) for
+    /// `tendon_slack_length`.
+    pub tendon_reference_length: Option<f64>,
     pub pennation_deg: f64,
     pub fast_twitch: f64,
     pub mass: f64,
@@ -129,6 +135,7 @@ pub(super) fn decode_muscle(
         report,
         positive,
     );
+    let tendon_reference_length = fields.read("tendon_reference_length", report, positive);
     let pennation_deg = fields.read_required(
         "pennation_deg",
         "a number of degrees in [0, 90)",
@@ -158,6 +165,7 @@ pub(super) fn decode_muscle(
         fmax,
         optimal_fiber_length,
         tendon_slack_length,
+        tendon_reference_length,
         pennation_deg,
         fast_twitch,
         mass,
@@ -393,6 +401,7 @@ pub(super) fn resolve(
                 fmax: decl.fmax?,
                 optimal_fiber_length: decl.optimal_fiber_length?,
                 tendon_slack_length: decl.tendon_slack_length?,
+                tendon_reference_length: decl.tendon_reference_length?,
                 pennation_deg: decl.pennation_deg?,
                 fast_twitch: decl.fast_twitch?,
                 mass: decl.mass?,

@@ -133,6 +133,7 @@ impl Model {
                     fmax: m.fmax,
                     l_ce_opt: m.optimal_fiber_length,
                     l_slack: m.tendon_slack_length,
+                    see_reference_length: m.tendon_reference_length,
                     pennation: m.pennation_deg.to_radians(),
                     fast_twitch_fraction: m.fast_twitch,
                     mass: m.mass,

@@ -28,6 +28,11 @@
 //! * **5.10** `F_SEE = F_max · (ΔL_SEE / (u · L_slack))²` for `ΔL_SEE = L_SEE − L_slack > 0`,
 //!   `u = 0.04`, as printed (so `F_SEE = F_max` at 4 % strain; strictly `F_CE = F_max` then
 //!   needs `F_SEE = F_max·cos α`, a difference of at most 10 % in stiffness for α ≤ 25°).
+//!   The stretch is measured against [`MuscleParams::see_reference_length`], which is
+//!   `L_slack` unless the model file sets a longer `tendon_reference_length` for a muscle:
+//!   kudo2seg does so for the four lumbar erector fascicles whose appendix F tendons are
+//!   1.9 mm long (they would reach `F_max` at 0.076 mm of stretch, a stiffness that halved
+//!   the integrator's step on walking simulations; `models/kudo2seg.toml`).
 //! * **5.8**, concentric (`f ≤ F_isom`, `v ≤ 0`):
 //!   `v = −FACTOR · ((F_isom + A_rel)·B_rel / (f + A_rel) − B_rel)
 //!      = −FACTOR · B_rel · (F_isom − f) / (f + A_rel)`,
@@ -97,6 +102,10 @@ pub struct MuscleParams {
     pub l_ce_opt: f64,
     /// Tendon slack length `L_slack` (m).
     pub l_slack: f64,
+    /// Length whose stretch by [`SEE_STRAIN_AT_FMAX`] gives `F_max` in 5.10 (m); `None` for
+    /// the thesis's `L_slack`. Longer makes the series elastic element more compliant (the
+    /// model file's `tendon_reference_length`); see [`MuscleParams::see_length`].
+    pub see_reference_length: Option<f64>,
     /// Pennation angle `α` (rad), constant.
     pub pennation: f64,
     /// Fraction of fast-twitch fibres, `%FT / 100`, in `[0, 1]`.
@@ -121,6 +130,7 @@ impl MuscleParams {
             fmax: fmax_n,
             l_ce_opt: l_ce_opt_m,
             l_slack: l_slack_m,
+            see_reference_length: None,
             pennation: pennation_deg.to_radians(),
             fast_twitch_fraction: fast_twitch_pct / 100.0,
             mass: mass_kg,
@@ -148,6 +158,11 @@ impl MuscleParams {
         if !(self.l_slack.is_finite() && self.l_slack > 0.0) {
             return bad("l_slack", self.l_slack, positive);
         }
+        if let Some(l) = self.see_reference_length {
+            if !(l.is_finite() && l > 0.0) {
+                return bad("see_reference_length", l, positive);
+            }
+        }
         if !(0.0..=60f64.to_radians()).contains(&self.pennation) {
             return bad("pennation", self.pennation, "0 to 60 degrees, in radians");
         }
@@ -162,6 +177,13 @@ impl MuscleParams {
             return bad("mass", self.mass, "a non-negative finite number of kg");
         }
         Ok(())
+    }
+
+    /// The length the tendon's [`SEE_STRAIN_AT_FMAX`] refers to in 5.10 (m):
+    /// [`MuscleParams::see_reference_length`] if set, else `L_slack`.
+    #[inline]
+    pub fn see_length(&self) -> f64 {
+        self.see_reference_length.unwrap_or(self.l_slack)
     }
 
     /// `A_rel = 0.1 + 0.4·FT` (thesis 5.3.5.2; Umberger et al. 2003).
@@ -242,7 +264,7 @@ pub fn tendon_force(p: &MuscleParams, l_ce: f64, l_mtu: f64) -> f64 {
 pub fn tendon_force_at(p: &MuscleParams, cos_pennation: f64, l_ce: f64, l_mtu: f64) -> f64 {
     let stretch = l_mtu - l_ce * cos_pennation - p.l_slack;
     if stretch > 0.0 {
-        let r = stretch / (SEE_STRAIN_AT_FMAX * p.l_slack);
+        let r = stretch / (SEE_STRAIN_AT_FMAX * p.see_length());
         p.fmax * r * r
     } else {
         0.0
