@@ -654,3 +654,42 @@ fn a_walk_without_the_trial_starts_from_the_committed_trial_bundle() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The energy by muscle adds up to the objective's energy per metre: the muscles' parts to
+/// the net figure, with the basal rate to the gross, each part from the same trapezoid over
+/// the objective's window; and the figure is a PNG.
+#[test]
+fn energy_by_muscle_adds_up_to_the_objectives_energy_per_metre() {
+    if !available() {
+        return;
+    }
+    let rec = short_walk(0.3);
+    let b = nmsim::walking::analysis::muscle_energy::breakdown(&rec).expect("forward progress");
+    assert_eq!(b.muscles.len(), rec.sys.muscle_names().len());
+    let (net, gross) = (
+        rec.terms.energy_net_per_metre.unwrap(),
+        rec.terms.energy_gross_per_metre.unwrap(),
+    );
+    assert!((b.net() - net).abs() < 1e-9 * net, "{} {net}", b.net());
+    assert!(
+        (b.gross() - gross).abs() < 1e-9 * gross,
+        "{} {gross}",
+        b.gross()
+    );
+    let ranked = b.ranked();
+    assert!(ranked
+        .windows(2)
+        .all(|w| w[0].j_per_kg_m >= w[1].j_per_kg_m));
+    assert!(ranked[0].j_per_kg_m > 0.0);
+    assert!(b
+        .muscles
+        .iter()
+        .all(|m| (0.0..=1.0).contains(&m.mean_activation)));
+    let json = b.to_json();
+    assert_eq!(json["muscles"][0]["muscle"], ranked[0].name.as_str());
+    let dir = scratch("energy_by_muscle");
+    nmsim::walking::analysis::muscle_energy::draw(&b, 30, &dir).unwrap();
+    let png = std::fs::read(dir.join("energy_by_muscle.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

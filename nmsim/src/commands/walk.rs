@@ -160,7 +160,14 @@ pub fn run_with(
         );
         analysis::posture_error::draw(&analysis::posture_error::angle_errors(e), &note, &args.out)?;
     }
+    let energy = analysis::muscle_energy::breakdown(&rec);
+    if let Some(b) = &energy {
+        analysis::muscle_energy::draw(b, 30, &args.out)?;
+    }
     let mut summary = summary::summary(&rec, &events, &window);
+    if let Some(b) = &energy {
+        summary["energy_by_muscle"] = b.to_json();
+    }
     summary["analysis"] = summary::analysis_summary(&trunk, normative.as_ref(), Some(&emg_source));
     let path = args.out.join("summary.json");
     std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")

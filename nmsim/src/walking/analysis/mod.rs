@@ -9,11 +9,13 @@
 //! * [`joint_angles`]: joint angles against the Gait2392 trial and Schwartz 2008.
 //! * [`emg`]: the leg muscles' activation timing against measured EMG envelopes.
 //! * [`posture_error`]: RMS_ang angle by angle (the final posture minus the target).
+//! * [`muscle_energy`]: the energy per metre muscle by muscle.
 //! * [`plot`]: panels of curves as PNG, each figure labelled with its window.
 
 pub mod emg;
 pub mod events;
 pub mod joint_angles;
+pub mod muscle_energy;
 pub mod plot;
 pub mod posture_error;
 pub mod stick_figure;

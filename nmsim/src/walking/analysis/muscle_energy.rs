@@ -1,0 +1,270 @@
+//! Where the energy goes: each muscle's metabolic energy (Umberger et al. 2003, thesis
+//! 6.2.1.2) over the objective's window, per kilogram of body mass and metre travelled, as a
+//! bar chart (`energy_by_muscle.png`) and a table for `summary.json`.
+//!
+//! The objective's energy term is one number; a biomechanist judging a gait that costs twice
+//! the measured human figure wants to see which muscles spend it (co-contraction of the vasti
+//! and hamstrings, say, or a trunk held by its erectors). The parts are computed exactly as the
+//! objective computes the whole ([`runtime::walking::evaluate`]): the same muscle power at
+//! every output row, the same trapezoid over `[0, t_end]` with the last interval cut at the
+//! window's end, the same distance (the centre of mass's forward displacement), so the muscles'
+//! parts add up to the net energy per metre and, with the basal rate, to the gross.
+
+use super::plot::{PALETTE, SIMULATION};
+use crate::walking::WalkRecord;
+use plotters::prelude::*;
+use runtime::muscle::energy::{energy_mass, energy_per_metre, muscle_power, EnergyParams};
+use runtime::muscle::{evaluate_at, MuscleParams, MuscleState};
+use std::path::Path;
+
+/// One muscle's share of the energy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MuscleEnergy {
+    pub name: String,
+    /// Metabolic energy over the window per body mass and metre (J/(kg·m)).
+    pub j_per_kg_m: f64,
+    /// Mean activation over the window's rows.
+    pub mean_activation: f64,
+}
+
+/// The energy per metre of a walk, muscle by muscle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnergyBreakdown {
+    /// In the model's muscle order.
+    pub muscles: Vec<MuscleEnergy>,
+    /// The basal rate's part (J/(kg·m)).
+    pub basal_j_per_kg_m: f64,
+    /// End of the window (s) and the centre of mass's forward displacement over it (m).
+    pub t_end: f64,
+    pub distance_m: f64,
+}
+
+impl EnergyBreakdown {
+    /// Sum of the muscles' parts: the net energy per metre (J/(kg·m)).
+    pub fn net(&self) -> f64 {
+        self.muscles.iter().map(|m| m.j_per_kg_m).sum()
+    }
+
+    /// The muscles' parts plus the basal rate's: the gross energy per metre.
+    pub fn gross(&self) -> f64 {
+        self.net() + self.basal_j_per_kg_m
+    }
+
+    /// The muscles from the most to the least expensive.
+    pub fn ranked(&self) -> Vec<&MuscleEnergy> {
+        let mut v: Vec<&MuscleEnergy> = self.muscles.iter().collect();
+        v.sort_by(|a, b| b.j_per_kg_m.total_cmp(&a.j_per_kg_m));
+        v
+    }
+
+    /// For `summary.json`: the totals and `muscles`, an array of `{ muscle, j_per_kg_m,
+    /// mean_activation }` from the most to the least expensive.
+    pub fn to_json(&self) -> serde_json::Value {
+        let muscles: Vec<serde_json::Value> = self
+            .ranked()
+            .iter()
+            .map(|e| {
+                serde_json::json!({
+                    "muscle": e.name,
+                    "j_per_kg_m": e.j_per_kg_m,
+                    "mean_activation": e.mean_activation,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "window_end_s": self.t_end,
+            "distance_m": self.distance_m,
+            "gross_j_per_kg_m": self.gross(),
+            "net_j_per_kg_m": self.net(),
+            "basal_j_per_kg_m": self.basal_j_per_kg_m,
+            "muscles": muscles,
+        })
+    }
+}
+
+/// The breakdown of `rec` over its objective's window; `None` when the walk made no forward
+/// progress (no energy per metre) or has fewer than two rows.
+pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
+    let sys = rec.sys;
+    let layout = rec.layout;
+    let (n, m) = (layout.n_q, layout.n_muscle);
+    let t_end = rec.terms.t_end;
+    let distance = rec.terms.distance;
+    if rec.len() < 2 || distance.is_nan() || distance <= 0.0 {
+        return None;
+    }
+    let energy = EnergyParams::default();
+    let params: Vec<MuscleParams> = sys
+        .muscle_params()
+        .iter()
+        .map(|p| MuscleParams {
+            mass: energy_mass(p),
+            ..*p
+        })
+        .collect();
+    let cos: Vec<f64> = params.iter().map(|p| p.pennation.cos()).collect();
+    let (mut length, mut speed) = (vec![0.0; m], vec![0.0; m]);
+    let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+    // Muscle power (W) at row k, per muscle.
+    let mut power_at = |k: usize, out: &mut [f64]| {
+        let x = &rec.states[k];
+        sys.muscle_paths(&x[..n], &x[n..2 * n], &mut length, &mut speed, &mut lines);
+        for i in 0..m {
+            let state = MuscleState {
+                activation: x[2 * n + i],
+                l_ce: x[2 * n + m + i],
+            };
+            let o = evaluate_at(&params[i], cos[i], &state, rec.stim[k][i], length[i]);
+            out[i] = muscle_power(
+                &params[i],
+                &energy,
+                rec.stim[k][i],
+                state.activation,
+                state.l_ce,
+                &o.contraction,
+            )
+            .total();
+        }
+    };
+    let times = &rec.times;
+    let (mut p0, mut p1) = (vec![0.0; m], vec![0.0; m]);
+    let mut joules = vec![0.0; m];
+    let (mut activation_sum, mut rows) = (vec![0.0; m], 0usize);
+    power_at(0, &mut p0);
+    for k in 0..times.len() {
+        if times[k] <= t_end {
+            rows += 1;
+            for (s, a) in activation_sum
+                .iter_mut()
+                .zip(&rec.states[k][2 * n..2 * n + m])
+            {
+                *s += a;
+            }
+        }
+        if k == 0 {
+            continue;
+        }
+        let (t0, t1) = (times[k - 1], times[k].min(t_end));
+        if t1 <= t0 {
+            break;
+        }
+        power_at(k, &mut p1);
+        // The objective's trapezoid, the last interval cut at t_end.
+        let w = (t1 - t0) / (times[k] - t0);
+        for i in 0..m {
+            let end = p0[i] + w * (p1[i] - p0[i]);
+            joules[i] += 0.5 * (p0[i] + end) * (t1 - t0);
+        }
+        std::mem::swap(&mut p0, &mut p1);
+    }
+    let body_mass = rec.trajectory.body_mass;
+    let per_metre = |j: f64| energy_per_metre(j, body_mass, distance).unwrap_or(f64::NAN);
+    let muscles = sys
+        .muscle_names()
+        .iter()
+        .enumerate()
+        .map(|(i, name)| MuscleEnergy {
+            name: name.to_string(),
+            j_per_kg_m: per_metre(joules[i]),
+            mean_activation: activation_sum[i] / rows.max(1) as f64,
+        })
+        .collect();
+    Some(EnergyBreakdown {
+        muscles,
+        basal_j_per_kg_m: per_metre(rec.terms.energy.basal),
+        t_end,
+        distance_m: distance,
+    })
+}
+
+/// `energy_by_muscle.png` in `dir`: the `shown` most expensive muscles as horizontal bars
+/// (J/(kg·m); right side red, left blue), each labelled with its mean activation, and in the
+/// title the gross and net totals and the share of the muscles shown.
+pub fn draw(b: &EnergyBreakdown, shown: usize, dir: &Path) -> anyhow::Result<()> {
+    let path = dir.join("energy_by_muscle.png");
+    let fail = |e: &dyn std::fmt::Display| anyhow::anyhow!("cannot draw `{}`: {e}", path.display());
+    let ranked = b.ranked();
+    let top = &ranked[..shown.min(ranked.len())];
+    let top_sum: f64 = top.iter().map(|e| e.j_per_kg_m).sum();
+    let height = 110 + 22 * top.len() as u32;
+    let root = BitMapBackend::new(&path, (900, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(&e))?;
+    let (head, body) = root.split_vertically(62);
+    head.draw(&Text::new(
+        format!(
+            "Metabolic energy by muscle: {:.2} J/(kg·m) gross = {:.2} muscles + {:.2} basal",
+            b.gross(),
+            b.net(),
+            b.basal_j_per_kg_m
+        ),
+        (10, 6),
+        ("sans-serif", 18),
+    ))
+    .map_err(|e| fail(&e))?;
+    head.draw(&Text::new(
+        format!(
+            "0–{:.3} s (the objective's window), {:.3} m forward; the {} most expensive of {} muscles spend {:.0} % of the muscles' energy",
+            b.t_end,
+            b.distance_m,
+            top.len(),
+            b.muscles.len(),
+            100.0 * top_sum / b.net()
+        ),
+        (10, 34),
+        ("sans-serif", 12),
+    ))
+    .map_err(|e| fail(&e))?;
+    let highest = top.first().map_or(1.0, |e| e.j_per_kg_m).max(1e-9) * 1.12;
+    let n = top.len() as f64;
+    let mut chart = ChartBuilder::on(&body)
+        .margin(10)
+        .x_label_area_size(36)
+        .y_label_area_size(120)
+        .build_cartesian_2d(0.0..highest, -0.5..n - 0.5)
+        .map_err(|e| fail(&e))?;
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(top.len() + 1)
+        .y_label_formatter(&|y| {
+            // Rank 1 at the top.
+            let k = y.round() as i64;
+            if (y - k as f64).abs() < 1e-6 && k >= 0 && (k as usize) < top.len() {
+                top[top.len() - 1 - k as usize].name.clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc("J/(kg·m) over the window (label: mean activation)")
+        .label_style(("sans-serif", 11))
+        .axis_desc_style(("sans-serif", 12))
+        .draw()
+        .map_err(|e| fail(&e))?;
+    let colour = |name: &str| {
+        if name.ends_with("_l") {
+            PALETTE[1]
+        } else {
+            SIMULATION
+        }
+    };
+    let row = |k: usize| (top.len() - 1 - k) as f64;
+    chart
+        .draw_series(top.iter().enumerate().map(|(k, e)| {
+            Rectangle::new(
+                [(0.0, row(k) - 0.36), (e.j_per_kg_m.max(0.0), row(k) + 0.36)],
+                colour(&e.name).mix(0.85).filled(),
+            )
+        }))
+        .map_err(|e| fail(&e))?;
+    chart
+        .draw_series(top.iter().enumerate().map(|(k, e)| {
+            Text::new(
+                format!("{:.2}", e.mean_activation),
+                (e.j_per_kg_m.max(0.0) + 0.01 * highest, row(k) + 0.3),
+                ("sans-serif", 11),
+            )
+        }))
+        .map_err(|e| fail(&e))?;
+    root.present().map_err(|e| fail(&e))?;
+    Ok(())
+}
