@@ -40,25 +40,36 @@ fn benches(c: &mut Criterion) {
     });
 
     group.sample_size(10);
-    for (name, integrator, rtol, atol) in [
-        ("simulation_default", Method::RosenbrockW, None, None),
+    // (name, method, rtol, atol, steps one W serves)
+    for (name, integrator, rtol, atol, reuse) in [
+        ("simulation_default", Method::RosenbrockW, None, None, 1),
         (
             "simulation_rtol_1e-3",
             Method::RosenbrockW,
             Some(1e-3),
             Some(1e-5),
+            1,
+        ),
+        (
+            "simulation_rtol_1e-3_jacobian_reuse_4",
+            Method::RosenbrockW,
+            Some(1e-3),
+            Some(1e-5),
+            4,
         ),
         (
             "simulation_rtol_1e-6",
             Method::RosenbrockW,
             Some(1e-6),
             Some(1e-8),
+            1,
         ),
         (
             "simulation_dopri5_default",
             Method::DormandPrince,
             None,
             None,
+            1,
         ),
     ] {
         let defaults = Settings::default();
@@ -66,6 +77,7 @@ fn benches(c: &mut Criterion) {
             method: integrator,
             rtol: rtol.unwrap_or(defaults.rtol),
             atol: atol.unwrap_or(defaults.atol),
+            jacobian_reuse: reuse,
             ..Settings::musculoskeletal(DURATION)
         };
         // One simulator for every iteration, as an optimiser keeps one per thread.

@@ -3,7 +3,8 @@
 //! nmsim-benches --example profile_msk`, then `valgrind --tool=callgrind
 //! target/release/examples/profile_msk derivative 1000` (1000 kudo2seg state derivatives at
 //! the criterion benchmark's state) or `... simulate` (the 1.68 s simulation at the default
-//! settings, as in `benches/benches/musculoskeletal.rs`; prints its step statistics).
+//! settings, as in `benches/benches/musculoskeletal.rs`; prints its step statistics). Optional
+//! further arguments: `COUNT RTOL JACOBIAN_REUSE` (atol is rtol/100).
 use std::hint::black_box;
 use std::ops::ControlFlow;
 
@@ -18,6 +19,7 @@ fn main() {
     let mode = args.next().unwrap_or_else(|| "derivative".into());
     let count: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(1000);
     let rtol: Option<f64> = args.next().and_then(|s| s.parse().ok());
+    let reuse: Option<usize> = args.next().and_then(|s| s.parse().ok());
     let sys = generated::find("kudo2seg").expect("kudo2seg is generated");
     let (n, n_m) = (sys.n_q(), sys.muscle_names().len());
     let q = standing_posture(sys);
@@ -27,6 +29,9 @@ fn main() {
     if let Some(rtol) = rtol {
         settings.rtol = rtol;
         settings.atol = rtol / 100.0;
+    }
+    if let Some(reuse) = reuse {
+        settings.jacobian_reuse = reuse;
     }
     let mut x = init.x.clone();
     match mode.as_str() {

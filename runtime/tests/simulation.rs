@@ -112,6 +112,7 @@ fn settings(method: Method, output: Output, duration: f64) -> Settings {
         rtol: 1e-10,
         atol: 1e-12,
         max_step: None,
+        jacobian_reuse: 1,
     }
 }
 

@@ -172,6 +172,8 @@ pub struct MskTiming {
     /// and Dormand-Prince at the default tolerance.
     simulation_default_s: f64,
     simulation_1e3_s: f64,
+    /// At rtol 1e-3 with one `W` kept for 4 steps (`Settings::jacobian_reuse`).
+    simulation_1e3_reuse_s: f64,
     simulation_1e6_s: f64,
     simulation_dopri5_s: f64,
     /// `nmsim simulate` wall time with its .sto, CSV and PNG output (s), and its summary line.
@@ -202,6 +204,7 @@ fn msk_comparison(
     let derivative_ns = estimate("state_derivative")?;
     let simulation_default_s = estimate("simulation_default")? * 1e-9;
     let simulation_1e3_s = estimate("simulation_rtol_1e-3")? * 1e-9;
+    let simulation_1e3_reuse_s = estimate("simulation_rtol_1e-3_jacobian_reuse_4")? * 1e-9;
     let simulation_1e6_s = estimate("simulation_rtol_1e-6")? * 1e-9;
     let simulation_dopri5_s = estimate("simulation_dopri5_default")? * 1e-9;
 
@@ -234,6 +237,7 @@ fn msk_comparison(
         derivative_ns,
         simulation_default_s,
         simulation_1e3_s,
+        simulation_1e3_reuse_s,
         simulation_1e6_s,
         simulation_dopri5_s,
         cli_s,
@@ -1402,22 +1406,28 @@ fn render_msk(
         Some(Ok(m)) => {
             let o = &m.opensim;
             let ratio = |ours: f64| o.seconds / ours;
+            let real_time = |ours: f64| MSK_DURATION / ours;
             let _ = writeln!(
                 s,
                 "Full state derivative: {:.2} µs (target: under 10 µs).\n\n\
                  | 1.68 s simulation | wall time (s) | OpenSim / ours |\n|---|---:|---:|\n\
                  | ours, Rosenbrock-W, default tolerance (rtol 1e-4, atol 1e-6) | {:.3} | {:.0} |\n\
                  | ours, Rosenbrock-W, rtol 1e-3, atol 1e-5 (OpenSim's accuracy) | {:.3} | {:.0} |\n\
+                 | ours, the same with one W for 4 steps (`jacobian_reuse = 4`) | {:.4} | {:.0} |\n\
                  | ours, Rosenbrock-W, rtol 1e-6, atol 1e-8 | {:.3} | {:.0} |\n\
                  | ours, Dormand-Prince, default tolerance | {:.3} | {:.1} |\n\
                  | ours, `nmsim simulate` with its .sto/CSV/PNG output | {:.3} | {:.0} |\n\
                  | OpenSim 4.6, accuracy 1e-3 ({} steps) | {:.2} | 1 |\n\n\
+                 Real time over wall time: {:.1}× at the default tolerance, {:.1}× at rtol 1e-3, \
+                 {:.1}× with the kept W (target ≥ 50×). \
                  CLI run: `{}`. Target: at least 100 times faster than OpenSim.\n",
                 m.derivative_ns * 1e-3,
                 m.simulation_default_s,
                 ratio(m.simulation_default_s),
                 m.simulation_1e3_s,
                 ratio(m.simulation_1e3_s),
+                m.simulation_1e3_reuse_s,
+                ratio(m.simulation_1e3_reuse_s),
                 m.simulation_1e6_s,
                 ratio(m.simulation_1e6_s),
                 m.simulation_dopri5_s,
@@ -1426,6 +1436,9 @@ fn render_msk(
                 ratio(m.cli_s),
                 o.steps,
                 o.seconds,
+                real_time(m.simulation_default_s),
+                real_time(m.simulation_1e3_s),
+                real_time(m.simulation_1e3_reuse_s),
                 m.cli_summary.trim()
             );
         }

@@ -524,6 +524,7 @@ pub fn run(args: &ObjectiveArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         rtol: args.rtol,
         atol: args.atol,
         max_step: None,
+        jacobian_reuse: 1,
     };
     let objective = ObjectiveSettings {
         steps: args.steps,
@@ -576,6 +577,7 @@ mod tests {
             rtol: 1e-4,
             atol: 1e-6,
             max_step: None,
+            jacobian_reuse: 1,
         };
         let objective = ObjectiveSettings::default();
         let run = |budget| {

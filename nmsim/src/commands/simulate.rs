@@ -110,6 +110,10 @@ pub struct SimulateArgs {
     /// Absolute tolerance [default: 1e-6 with muscles, 1e-10 without].
     #[arg(long)]
     pub atol: Option<f64>,
+    /// Steps one Jacobian approximation of rosenbrock serves (1: renewed every step; 4 saves
+    /// about 14 % on kudo2seg at rtol 1e-3, nothing at 1e-4).
+    #[arg(long, default_value_t = 1)]
+    pub jacobian_reuse: usize,
     /// Step (s): the fixed step of rk4 (needed), the largest step of rosenbrock and dopri5.
     #[arg(long)]
     pub step: Option<f64>,
@@ -170,6 +174,7 @@ fn settings(args: &SimulateArgs, musculoskeletal: bool) -> anyhow::Result<Settin
         rtol: args.rtol.unwrap_or(defaults.rtol),
         atol: args.atol.unwrap_or(defaults.atol),
         max_step,
+        jacobian_reuse: args.jacobian_reuse,
     };
     settings.check()?;
     Ok(settings)
@@ -785,6 +790,7 @@ mod tests {
             integrator: None,
             rtol: None,
             atol: None,
+            jacobian_reuse: 1,
             step: None,
             output_step: None,
             every_step: false,

@@ -50,6 +50,9 @@ pub struct RunConfig {
     pub steps: usize,
     pub rtol: f64,
     pub atol: f64,
+    /// Steps one Rosenbrock-W Jacobian approximation serves (`simulation.jacobian_reuse`; 1,
+    /// a new one every step, unless set).
+    pub jacobian_reuse: usize,
     pub output_step: f64,
     /// Derivative evaluations allowed per simulation; beyond it a candidate counts as failed.
     pub evaluation_budget: u64,
@@ -164,6 +167,8 @@ struct RawSimulation {
     atol: Option<Spanned<f64>>,
     #[serde(default)]
     output_step_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    jacobian_reuse: Option<Spanned<i64>>,
     #[serde(default)]
     evaluation_budget: Option<Spanned<i64>>,
 }
@@ -327,8 +332,15 @@ impl Checker<'_> {
 }
 
 /// The simulation driver's settings of a walking simulation: Rosenbrock-W over `duration`
-/// with rows every `output_step` (the one rule `nmsim optimize` and `nmsim walk` share).
-pub fn walking_simulation(duration: f64, output_step: f64, rtol: f64, atol: f64) -> Settings {
+/// with rows every `output_step`, one Jacobian approximation for `jacobian_reuse` steps (the
+/// one rule `nmsim optimize` and `nmsim walk` share).
+pub fn walking_simulation(
+    duration: f64,
+    output_step: f64,
+    rtol: f64,
+    atol: f64,
+    jacobian_reuse: usize,
+) -> Settings {
     Settings {
         duration,
         output: Output::Interval(output_step),
@@ -336,6 +348,7 @@ pub fn walking_simulation(duration: f64, output_step: f64, rtol: f64, atol: f64)
         rtol,
         atol,
         max_step: None,
+        jacobian_reuse,
     }
 }
 
@@ -368,7 +381,13 @@ pub fn walking_objective(
 impl RunConfig {
     /// The simulation settings this run scores its candidates with.
     pub fn simulation_settings(&self) -> Settings {
-        walking_simulation(self.duration, self.output_step, self.rtol, self.atol)
+        walking_simulation(
+            self.duration,
+            self.output_step,
+            self.rtol,
+            self.atol,
+            self.jacobian_reuse,
+        )
     }
 
     /// The objective settings this run scores its candidates with.
@@ -547,6 +566,10 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         Some(v) => c.positive("simulation.output_step_s", v)?,
         None => 0.002,
     };
+    let jacobian_reuse = match sim.and_then(|s| s.jacobian_reuse.as_ref()) {
+        Some(v) => c.count("simulation.jacobian_reuse", v, 1)? as usize,
+        None => 1,
+    };
 
     let evaluation_budget = match sim.and_then(|s| s.evaluation_budget.as_ref()) {
         Some(v) => c.count("simulation.evaluation_budget", v, 1)?,
@@ -704,6 +727,7 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         steps,
         rtol,
         atol,
+        jacobian_reuse,
         output_step,
         evaluation_budget,
         weights,

@@ -27,6 +27,8 @@ pub struct WalkSettings {
     pub mirror: bool,
     pub rtol: f64,
     pub atol: f64,
+    /// Steps one Rosenbrock-W Jacobian approximation serves (1: renewed every step).
+    pub jacobian_reuse: usize,
     /// Interval of the output rows (s).
     pub output_step: f64,
     /// Derivative evaluations allowed (the run's budget; beyond it the walk counts as
@@ -67,6 +69,7 @@ impl WalkSettings {
             mirror: true,
             rtol: s.rtol,
             atol: s.atol,
+            jacobian_reuse: s.jacobian_reuse,
             output_step,
             evaluation_budget: None,
             weights: [w.rms_ang, w.energy, w.head_acceleration, w.head_excursion],
@@ -89,6 +92,7 @@ impl WalkSettings {
             mirror: true,
             rtol: c.rtol,
             atol: c.atol,
+            jacobian_reuse: c.jacobian_reuse,
             output_step: c.output_step,
             evaluation_budget: Some(c.evaluation_budget),
             weights: c.weights,
@@ -110,7 +114,13 @@ impl WalkSettings {
 
     /// The simulation driver's settings.
     pub fn simulation(&self) -> Settings {
-        walking_simulation(self.duration, self.output_step, self.rtol, self.atol)
+        walking_simulation(
+            self.duration,
+            self.output_step,
+            self.rtol,
+            self.atol,
+            self.jacobian_reuse,
+        )
     }
 
     /// The objective's settings.

@@ -25,8 +25,13 @@
 //! argument plus its own correction) and L-stable for the exact Jacobian. Four derivative
 //! evaluations and one [`LinearlyImplicitOde::update_jacobian`] per step; a retry after a
 //! rejection reuses `f(t, x)` and `W` (three evaluations), a caller that has just evaluated
-//! the model at the start can pass that rate ([`RosenbrockW::set_initial_rate`]). (Keeping
-//! `W` for two or three steps saved nothing on kudo2seg, so `W` is renewed every step.) The
+//! the model at the start can pass that rate ([`RosenbrockW::set_initial_rate`]).
+//! [`RosenbrockW::jacobian_reuse`] keeps one `W` for several steps, and
+//! [`RosenbrockW::shift_tolerance`] keeps the model's factorisation across steps of nearly
+//! equal size (a W-method stays exact with the scaled `W`): on kudo2seg at rtol 1e-3, where
+//! the 2 ms output grid caps most steps, 4 steps and 20 % save 14 % of the instructions of
+//! the 1.68 s simulation for 6 % more steps; at the default rtol 1e-4 nothing, so the
+//! default renews `W` at every step (BENCHMARKS.md, "Speed"). The
 //! step-size control is the classical `h·0.9·err^(−1/3)` (a PI controller took more steps on the musculoskeletal model).
 //!
 //! [`FiniteDifferenceJacobian`] makes any small [`Ode`] usable with a dense forward-difference
@@ -176,6 +181,19 @@ pub struct RosenbrockW {
     pub h_max: Option<f64>,
     /// Most step attempts (accepted plus rejected) per call (default 1,000,000).
     pub max_steps: usize,
+    /// Accepted steps one `W` serves (default 1: renewed at every step's start). With more, a
+    /// step that starts from a `W` of an earlier step and is rejected renews `W` at its own
+    /// start before the retry (one derivative evaluation more).
+    pub jacobian_reuse: usize,
+    /// While `W` is kept, a step whose shift `hγ` differs from the last one by at most this
+    /// fraction solves with the last shift, so the model keeps its factorisation of
+    /// `I − c·W` (default 0: only an identical shift). Exact for a W-method: the step then
+    /// uses `W' = (c / hγ)·W`, which is as valid a `W` as any.
+    pub shift_tolerance: f64,
+    /// Accepted steps since `W` was renewed (`usize::MAX`: renew at the next step).
+    w_age: usize,
+    /// The shift of the last factorisation the model made with the current `W`.
+    last_shift: Option<f64>,
     dim: usize,
     tableau: Tableau,
     /// `f0` holds `f(t, x)` at the current step's start and `W` is prepared there.
@@ -201,6 +219,10 @@ impl RosenbrockW {
             h_min: 1e-14,
             h_max: None,
             max_steps: 1_000_000,
+            jacobian_reuse: 1,
+            shift_tolerance: 0.0,
+            w_age: usize::MAX,
+            last_shift: None,
             dim,
             tableau: Tableau::ros34pw2(),
             start_ready: false,
@@ -323,6 +345,7 @@ impl RosenbrockW {
                 self.start_ready = false;
                 t = if last { t1 } else { t + h };
                 stats.accepted += 1;
+                self.w_age = self.w_age.saturating_add(1);
                 stats.t_end = t;
                 stats.last_step = h;
                 let mut h_new = (h * fac).min(h_max);
@@ -345,6 +368,11 @@ impl RosenbrockW {
                 stats.rejected += 1;
                 last_rejected = true;
                 h *= fac.min(1.0);
+                if self.w_age > 0 && self.w_age != usize::MAX {
+                    // A stale W may be why: renew it at (t, x) before the retry.
+                    self.start_ready = false;
+                    self.w_age = usize::MAX;
+                }
             }
         }
     }
@@ -391,7 +419,7 @@ impl RosenbrockW {
         stats: &mut IntegrationStats,
     ) -> Result<(), StepError> {
         let tab = self.tableau;
-        let shift = h * GAMMA;
+        let scale = h * GAMMA;
         // A retry after a rejection starts from the same (t, x): f(t, x) and W are reused.
         if !self.start_ready {
             if !self.start_rate_given {
@@ -403,10 +431,19 @@ impl RosenbrockW {
             if !bad.is_empty() {
                 return Err(StepError::NonFiniteStart(bad));
             }
-            ode.update_jacobian(t, x, &self.f0)
-                .map_err(StepError::Ode)?;
+            if self.w_age >= self.jacobian_reuse {
+                ode.update_jacobian(t, x, &self.f0)
+                    .map_err(StepError::Ode)?;
+                self.w_age = 0;
+                self.last_shift = None;
+            }
             self.start_ready = true;
         }
+        let shift = match self.last_shift {
+            Some(c) if (scale - c).abs() <= self.shift_tolerance * c => c,
+            _ => scale,
+        };
+        self.last_shift = Some(shift);
         for i in 0..4 {
             let (done, rest) = self.stages.split_at_mut(i);
             let stage = &mut rest[0];
@@ -427,7 +464,7 @@ impl RosenbrockW {
                 }
             }
             for (s, r) in stage.iter_mut().zip(&self.rhs) {
-                *s = shift * r;
+                *s = scale * r;
             }
             ode.solve_shifted(shift, stage).map_err(StepError::Ode)?;
         }
@@ -670,6 +707,93 @@ mod tests {
         assert!((x[0] - 2f64.cos()).abs() < 1e-6, "x(2) = {}", x[0]);
         // An explicit method would need about λ·t/3 ≈ 7e5 steps.
         assert!(stats.accepted < 400, "{stats:?}");
+    }
+
+    /// Counts the Jacobian updates and the changes of shift (each a new factorisation).
+    struct Counting<O> {
+        inner: O,
+        updates: usize,
+        refactorisations: usize,
+        shift: Option<f64>,
+    }
+
+    impl<O: LinearlyImplicitOde> Ode for Counting<O> {
+        fn dim(&self) -> usize {
+            self.inner.dim()
+        }
+        fn derivative(&mut self, t: f64, x: &[f64], d: &mut [f64]) -> Result<(), OdeError> {
+            self.inner.derivative(t, x, d)
+        }
+    }
+
+    impl<O: LinearlyImplicitOde> LinearlyImplicitOde for Counting<O> {
+        fn update_jacobian(&mut self, t: f64, x: &[f64], fx: &[f64]) -> Result<(), OdeError> {
+            self.updates += 1;
+            self.shift = None;
+            self.inner.update_jacobian(t, x, fx)
+        }
+        fn solve_shifted(&mut self, c: f64, v: &mut [f64]) -> Result<(), OdeError> {
+            if self.shift != Some(c) {
+                self.refactorisations += 1;
+                self.shift = Some(c);
+            }
+            self.inner.solve_shifted(c, v)
+        }
+    }
+
+    #[test]
+    fn a_kept_jacobian_and_factorisation_keep_the_accuracy() {
+        // Stiff Van der Pol (μ = 1000) to t = 1000 against DOPRI5 at 1e-10, as below: with W
+        // renewed every step, and kept for 4 steps with the factorisation kept across steps
+        // within 20 % (W-method: the scaled W is as valid as the fresh one).
+        let t1 = 1000.0;
+        let mut reference = [2.0, 0.0];
+        let mut dp = super::super::DormandPrince::new(2);
+        dp.rtol = 1e-10;
+        dp.atol = 1e-10;
+        dp.integrate(
+            &mut VanDerPol { mu: 1000.0 },
+            0.0,
+            t1,
+            &mut reference,
+            &mut |_, _| ControlFlow::Continue(()),
+        )
+        .unwrap();
+        let run = |reuse: usize, tolerance: f64| {
+            let mut ode = Counting {
+                inner: FiniteDifferenceJacobian::new(VanDerPol { mu: 1000.0 }),
+                updates: 0,
+                refactorisations: 0,
+                shift: None,
+            };
+            let mut r = RosenbrockW::new(2);
+            r.rtol = 1e-7;
+            r.atol = 1e-7;
+            r.jacobian_reuse = reuse;
+            r.shift_tolerance = tolerance;
+            let mut x = [2.0, 0.0];
+            let stats = r
+                .integrate(&mut ode, 0.0, t1, &mut x, &mut |_, _| {
+                    ControlFlow::Continue(())
+                })
+                .unwrap();
+            (x, stats, ode.updates, ode.refactorisations)
+        };
+        let (x1, s1, u1, f1) = run(1, 0.0);
+        let (x4, s4, u4, f4) = run(4, 0.2);
+        for x in [x1, x4] {
+            assert!((x[0] - reference[0]).abs() < 1e-4, "{x:?} vs {reference:?}");
+        }
+        // Every step renews W by default (a retry reuses it).
+        assert_eq!(u1, s1.accepted, "{s1:?}");
+        assert!(f1 >= s1.accepted);
+        // Kept W: far fewer updates and factorisations than steps, for a few more steps.
+        assert!(u4 * 2 < s4.accepted, "{u4} updates, {s4:?}");
+        assert!(
+            f4 * 2 < s4.accepted + s4.rejected,
+            "{f4} factorisations, {s4:?}"
+        );
+        assert!(s4.accepted < 2 * s1.accepted, "{s4:?} vs {s1:?}");
     }
 
     #[test]

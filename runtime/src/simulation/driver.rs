@@ -47,6 +47,8 @@ impl<O: ?Sized, F: FnMut(Row<'_, O>) -> ControlFlow<()>> Sink<O> for F {
 
 /// The integrator of one [`Method`], with its stages.
 #[derive(Clone, Debug)]
+// One stepper per simulator, made once: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
 enum Stepper {
     Rosenbrock(RosenbrockW),
     DormandPrince(DormandPrince),
@@ -84,6 +86,10 @@ impl Simulator {
                 r.rtol = settings.rtol;
                 r.atol = settings.atol;
                 r.h_max = h_max;
+                r.jacobian_reuse = settings.jacobian_reuse;
+                if settings.jacobian_reuse > 1 {
+                    r.shift_tolerance = super::settings::REUSED_SHIFT_TOLERANCE;
+                }
                 Stepper::Rosenbrock(r)
             }
             Method::DormandPrince => {

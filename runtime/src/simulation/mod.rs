@@ -70,6 +70,7 @@
 //!     rtol: 1e-10,
 //!     atol: 1e-12,
 //!     max_step: None,
+//!     jacobian_reuse: 1,
 //! };
 //! let mut simulator = Simulator::new(2, settings)?;
 //! let mut rows = Vec::new();

@@ -56,7 +56,15 @@ pub struct Settings {
     /// Largest step of the adaptive methods (s); `None`: the output interval (or the whole
     /// duration with [`Output::EveryStep`]).
     pub max_step: Option<f64>,
+    /// Rosenbrock-W: accepted steps one Jacobian approximation `W` serves (1: renewed every
+    /// step, the default). Above 1 the factorisation of `I − hγW` is also kept while the
+    /// step changes by less than [`REUSED_SHIFT_TOLERANCE`] ([`crate::integrate::RosenbrockW`]).
+    pub jacobian_reuse: usize,
 }
+
+/// The relative change of the Rosenbrock-W step within which a kept `W`'s factorisation is
+/// reused when [`Settings::jacobian_reuse`] is above 1.
+pub const REUSED_SHIFT_TOLERANCE: f64 = 0.2;
 
 impl Default for Settings {
     /// The thesis's walking simulation: 1.68 s, rows every 2 ms, Rosenbrock-W at rtol 1e-4,
@@ -81,6 +89,7 @@ impl Settings {
             rtol: 1e-4,
             atol: 1e-6,
             max_step: None,
+            jacobian_reuse: 1,
         }
     }
 
@@ -94,6 +103,7 @@ impl Settings {
             rtol: 1e-8,
             atol: 1e-10,
             max_step: None,
+            jacobian_reuse: 1,
         }
     }
 
@@ -142,6 +152,11 @@ impl Settings {
                     ));
                 }
             }
+        }
+        if self.jacobian_reuse == 0 {
+            return bad(
+                "the Jacobian reuse must be at least 1 step (1: a new W at every step)".into(),
+            );
         }
         if let Some(h) = self.max_step {
             if !positive(h) {
