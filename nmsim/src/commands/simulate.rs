@@ -103,7 +103,7 @@ pub struct SimulateArgs {
     /// Integration method [default: rosenbrock with muscles, dopri5 without].
     #[arg(long, value_enum)]
     pub integrator: Option<IntegratorArg>,
-    /// Relative tolerance of rosenbrock and dopri5 [default: 1e-4 with muscles (0.11° on
+    /// Relative tolerance of rosenbrock and dopri5 [default: 1e-4 with muscles (0.009° on
     /// kudo2seg over 1.68 s; OpenSim's default accuracy is 1e-3), 1e-8 without].
     #[arg(long)]
     pub rtol: Option<f64>,

@@ -76,11 +76,12 @@ impl Default for Settings {
 
 impl Settings {
     /// The settings for a musculoskeletal model: rows every 2 ms, Rosenbrock-W at rtol 1e-4,
-    /// atol 1e-6. On kudo2seg (lumbar joint at L5/S1) falling from standing at constant
-    /// stimulation 0.05 that tolerance keeps every coordinate within 2.0e-3 rad (0.11°) or m
-    /// of a Dormand-Prince reference at rtol 1e-9 at all 841 rows of the 1.68 s
-    /// (rtol 1e-3: 1.2e-2; rtol 1e-5: 5.1e-4; rtol 1e-6: 1.2e-4; `profile_msk accuracy` in
-    /// `benches/examples`).
+    /// atol 1e-6, a new Jacobian approximation every step. On kudo2seg falling from standing
+    /// at constant stimulation 0.05 that tolerance keeps every coordinate within 1.6e-4 rad
+    /// (0.009°) or m of a Dormand-Prince reference at rtol 1e-9 at all 841 rows of the 1.68 s
+    /// (rtol 1e-3: 5.0e-4, with `jacobian_reuse` 4: 7.8e-4; rtol 1e-5: 2.0e-5; rtol 1e-6:
+    /// 3.8e-6; `profile_msk accuracy` in `benches/examples`, since the lumbar erectors'
+    /// `tendon_reference_length`: before it 2.0e-3 at rtol 1e-4).
     pub fn musculoskeletal(duration: f64) -> Self {
         Settings {
             duration,
