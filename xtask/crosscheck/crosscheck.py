@@ -27,7 +27,6 @@ import argparse
 import json
 import subprocess
 import sys
-import tomllib
 
 import mujoco
 import numpy as np
@@ -119,7 +118,8 @@ def main():
     p.add_argument("--model", required=True)
     p.add_argument("--urdf", required=True)
     p.add_argument("--mjcf", required=True)
-    p.add_argument("--model-file", required=True, help="the model's TOML, for via-point ranges")
+    p.add_argument("--muscle-paths", required=True,
+                   help="JSON of the model's muscles as modelc resolved them (path points, via-point ranges)")
     p.add_argument("--gravity", required=True, help="gx,gy,gz (m/s^2), as --gravity=...",
                    type=lambda s: [float(x) for x in s.split(",")])
     p.add_argument("--samples", type=int, default=20)
@@ -177,13 +177,12 @@ def main():
         worst["mujoco"]["points"] = 0.0
 
     # Muscle paths: site ids of each path point and the conditions of the conditional ones.
-    with open(a.model_file, "rb") as f:
-        spec = tomllib.load(f)
-    declared = {m["name"]: m for m in spec.get("muscles", [])}
+    with open(a.muscle_paths) as f:
+        declared = {m["name"]: m for m in json.load(f)}
     muscles = []
     for k, name in enumerate(probe["muscles"]):
         if name not in declared:
-            sys.exit(f"muscle {name!r} is not in {a.model_file}")
+            sys.exit(f"muscle {name!r} is not in {a.muscle_paths}")
         path = []
         for i, point in enumerate(declared[name]["path"]):
             site = mujoco.mj_name2id(mm, mujoco.mjtObj.mjOBJ_SITE, f"{name}_p{i}")

@@ -174,9 +174,13 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
     );
     for model in &models {
         let model_file = root.join("models").join(format!("{model}.toml"));
-        let tree = modelc::model::load(&model_file)
-            .map_err(|d| format!("{d}"))?
-            .tree();
+        let resolved = modelc::model::load(&model_file).map_err(|d| format!("{d}"))?;
+        let tree = resolved.tree();
+        // The muscle paths as modelc resolved them (a model file may extend another and
+        // re-segment it, so its own text need not list its muscles).
+        let muscle_paths = work.join(format!("{model}-muscle-paths.json"));
+        std::fs::write(&muscle_paths, muscle_paths_json(&resolved).to_string())
+            .map_err(|e| format!("cannot write {}: {e}", muscle_paths.display()))?;
         let urdf = work.join(format!("{model}.urdf"));
         let mjcf = work.join(format!("{model}.xml"));
         for (format, path) in [("urdf", &urdf), ("mjcf", &mjcf)] {
@@ -197,8 +201,8 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
             .arg(&urdf)
             .arg("--mjcf")
             .arg(&mjcf)
-            .arg("--model-file")
-            .arg(&model_file)
+            .arg("--muscle-paths")
+            .arg(&muscle_paths)
             .arg(format!("--gravity={gx:e},{gy:e},{gz:e}"))
             .args(["--samples", &args.samples.to_string()])
             .args(["--seed", &args.seed.to_string()])
@@ -271,4 +275,29 @@ pub fn run(args: &CrosscheckArgs) -> Result<(), String> {
             work.display()
         ))
     }
+}
+
+/// The muscles of `model` for the peer script: per muscle its name and path points, each with
+/// its condition `{ coordinate, range_deg }` if it has one.
+fn muscle_paths_json(model: &modelc::model::Model) -> serde_json::Value {
+    let coordinates = model.coordinate_names();
+    serde_json::Value::Array(
+        model
+            .muscles
+            .iter()
+            .map(|m| {
+                let path: Vec<serde_json::Value> = m
+                    .path
+                    .iter()
+                    .map(|p| match p.active_when {
+                        Some((k, range)) => serde_json::json!({
+                            "active_when": { "coordinate": coordinates[k], "range_deg": range }
+                        }),
+                        None => serde_json::json!({}),
+                    })
+                    .collect();
+                serde_json::json!({ "name": m.name, "path": path })
+            })
+            .collect(),
+    )
 }
