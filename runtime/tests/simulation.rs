@@ -470,3 +470,43 @@ fn the_musculoskeletal_rows_are_its_outputs_at_the_row_state() {
     .unwrap();
     assert_eq!(worst, 0.0);
 }
+
+#[test]
+fn a_kept_jacobian_does_not_carry_over_to_the_next_run() {
+    // With `jacobian_reuse` above 1, one simulator running two trajectories in turn (as an
+    // optimiser's evaluator thread does) gives the second the result a fresh simulator gives
+    // it: nothing of the first run's W is kept.
+    let leg = Leg::new();
+    let start = |drop: f64| {
+        let mut q = Leg::neutral_q().to_vec();
+        q[1] -= drop;
+        initial_state(&leg, &q, &[0.0; 6], &[0.05; 4]).unwrap().x
+    };
+    let stim = ProfileStimulation::uniform(4, StimulationProfile::new(0.0, 0.1, 0.5, 0.2));
+    let settings = |reuse: usize| Settings {
+        jacobian_reuse: reuse,
+        rtol: 1e-3,
+        atol: 1e-5,
+        ..Settings::musculoskeletal(0.2)
+    };
+    let run = |simulator: &mut Simulator, x0: Vec<f64>| {
+        let mut ode = MusculoskeletalOde::new(&leg, Box::new(stim.clone()));
+        let mut x = x0;
+        let stats = simulator
+            .run(&mut ode, &mut x, &mut |_: Row<Outputs>| {
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+        (x, stats)
+    };
+    let dim = start(0.0).len();
+    let mut shared = Simulator::new(dim, settings(4)).unwrap();
+    run(&mut shared, start(0.004));
+    let (second, second_stats) = run(&mut shared, start(0.006));
+    let (fresh, fresh_stats) = run(&mut Simulator::new(dim, settings(4)).unwrap(), start(0.006));
+    assert_eq!(second, fresh);
+    assert_eq!(second_stats, fresh_stats);
+    // The setting is in effect: a new W every step integrates differently.
+    let (every_step, _) = run(&mut Simulator::new(dim, settings(1)).unwrap(), start(0.006));
+    assert_ne!(every_step, fresh);
+}

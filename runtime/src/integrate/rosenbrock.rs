@@ -30,7 +30,7 @@
 //! [`RosenbrockW::shift_tolerance`] keeps the model's factorisation across steps of nearly
 //! equal size (a W-method stays exact with the scaled `W`): on kudo2seg at rtol 1e-3, where
 //! the 2 ms output grid caps most steps, 4 steps and 20 % save 14 % of the instructions of
-//! the 1.68 s simulation for 6 % more steps; at the default rtol 1e-4 nothing, so the
+//! the 1.68 s simulation for 6 % more steps; at the default rtol 1e-4 at most 4 %, so the
 //! default renews `W` at every step (BENCHMARKS.md, "Speed"). The
 //! step-size control is the classical `h·0.9·err^(−1/3)` (a PI controller took more steps on the musculoskeletal model).
 //!
@@ -234,6 +234,14 @@ impl RosenbrockW {
             x_new: v(),
             error: v(),
         }
+    }
+
+    /// Renew `W` at the next step even if [`RosenbrockW::jacobian_reuse`] would keep it: for a
+    /// new trajectory (a `W` kept from another is still valid for a W-method, but the result
+    /// would then depend on what was integrated before).
+    pub fn forget_jacobian(&mut self) {
+        self.w_age = usize::MAX;
+        self.last_shift = None;
     }
 
     /// Dimension the stages were made for.

@@ -151,9 +151,14 @@ impl Simulator {
                 model.model_name()
             )));
         }
-        // Nothing from an earlier run: the first step size is estimated afresh.
+        // Nothing from an earlier run: the first step size is estimated afresh, and a kept
+        // Jacobian approximation of another trajectory is not reused (so a run does not depend
+        // on what the simulator ran before, as an optimiser's evaluator threads need).
         match &mut self.stepper {
-            Stepper::Rosenbrock(r) => r.h_init = None,
+            Stepper::Rosenbrock(r) => {
+                r.h_init = None;
+                r.forget_jacobian();
+            }
             Stepper::DormandPrince(dp) => dp.h_init = None,
             Stepper::Rk4(..) => {}
         }
