@@ -664,6 +664,9 @@ fn energy_by_muscle_adds_up_to_the_objectives_energy_per_metre() {
         return;
     }
     let rec = short_walk(0.3);
+    // The record says what the integration cost (it ran to the end: steps known).
+    let (accepted, _) = rec.integration.steps.expect("ran to the end");
+    assert!(accepted > 0 && rec.integration.evaluations as usize > 3 * accepted);
     let b = nmsim::walking::analysis::muscle_energy::breakdown(&rec).expect("forward progress");
     assert_eq!(b.muscles.len(), rec.sys.muscle_names().len());
     let (net, gross) = (

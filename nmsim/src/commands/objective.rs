@@ -255,6 +255,16 @@ pub struct Walk {
     pub trajectory: runtime::walking::Trajectory,
     /// The lowest pelvis height over the samples (m); the start's if there are none.
     pub min_pelvis_height: f64,
+    /// What the integration cost: derivative evaluations, and the accepted and rejected
+    /// steps when it ran to the end (a fall or the budget stops it without them).
+    pub integration: Integration,
+}
+
+/// What one walking simulation's integration cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Integration {
+    pub evaluations: u64,
+    pub steps: Option<(usize, usize)>,
 }
 
 /// Counts the derivative evaluations of a simulation (its stimulation is asked once per
@@ -344,6 +354,7 @@ pub fn simulate_walk_observed(
             ControlFlow::Continue(())
         }
     });
+    let steps = result.as_ref().ok().map(|s| (s.accepted, s.rejected));
     match result {
         Ok(_) | Err(SimulationError::Stopped { .. }) => {
             if over_budget {
@@ -369,6 +380,10 @@ pub fn simulate_walk_observed(
     Ok(Walk {
         trajectory,
         min_pelvis_height: min_height,
+        integration: Integration {
+            evaluations: count.load(Ordering::Relaxed),
+            steps,
+        },
     })
 }
 

@@ -74,6 +74,8 @@ pub struct WalkRecord {
     /// Why the integration stopped before the duration (diverged, failed), if it did; a fall
     /// is in `terms.fall`.
     pub stopped: Option<String>,
+    /// What the integration cost (evaluations; steps when it ran to the end).
+    pub integration: crate::commands::objective::Integration,
     pub config: WalkSettings,
     /// Stimulation, initial state, target and configuration, as text for the summary.
     pub sources: Sources,
@@ -186,6 +188,7 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
         &mut |row| rec.push(row.t, row.state, row.outputs),
     )?;
     let trajectory = walk.trajectory;
+    let integration = walk.integration;
     let stopped = trajectory.stopped.clone();
     let terms = evaluate(&trajectory, &target, &objective_settings);
     Ok(WalkRecord {
@@ -204,6 +207,7 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
         objective_settings,
         terms,
         stopped,
+        integration,
         config: config.clone(),
         sources: Sources {
             stimulation: format!("`{stim_name}`"),
