@@ -805,6 +805,19 @@ source = "standing"
         )
         .unwrap();
         assert_eq!(tracking.objective_settings().weights.rms_ang_motion, 0.5);
+        // A new W every step unless the file asks to keep one.
+        assert_eq!(c.jacobian_reuse, 1);
+        assert_eq!(c.simulation_settings().jacobian_reuse, 1);
+        let kept = parse_config(
+            &GOOD.replace(
+                "duration_s = 0.5",
+                "duration_s = 0.5
+jacobian_reuse = 4",
+            ),
+            Path::new("/tmp/runs/config.toml"),
+        )
+        .unwrap();
+        assert_eq!(kept.simulation_settings().jacobian_reuse, 4);
         assert_eq!(c.steps, 3);
         assert_eq!(c.duration, 0.5);
         assert_eq!(c.max_evaluations, Some(100));
@@ -865,6 +878,10 @@ source = "standing"
             err(&GOOD.replace("model = \"kudo2seg\"", "model = \"kudo9seg\"")).starts_with(
                 "/tmp/runs/config.toml:2:9: `model` is \"kudo9seg\"; expected a generated model"
             )
+        );
+        assert_eq!(
+            err(&GOOD.replace("duration_s = 0.5", "duration_s = 0.5\njacobian_reuse = 0")),
+            "/tmp/runs/config.toml:17:18: `simulation.jacobian_reuse` is 0; expected an integer ≥ 1"
         );
         let missing = err(&GOOD.replace("seed = 7\n", ""));
         assert!(missing.contains("missing field `seed`"), "{missing}");
