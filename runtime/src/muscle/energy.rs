@@ -233,6 +233,18 @@ pub fn mass_from_fmax(fmax: f64, l_ce_opt: f64) -> f64 {
     fmax / SPECIFIC_TENSION * DENSITY * l_ce_opt
 }
 
+/// `params` with each muscle's mass replaced by [`energy_mass`]: the parameters the energy
+/// model is evaluated with.
+pub fn with_energy_masses(params: &[MuscleParams]) -> Vec<MuscleParams> {
+    params
+        .iter()
+        .map(|p| MuscleParams {
+            mass: energy_mass(p),
+            ..*p
+        })
+        .collect()
+}
+
 /// The mass the energy model uses for a muscle: its tabulated mass (appendix B), or
 /// [`mass_from_fmax`] where the table has zero (QUADLUMB_MID, 0.0043 kg by the rule).
 #[inline]

@@ -12,8 +12,8 @@ pub mod segment_angles;
 pub mod trajectory;
 
 pub use objective::{
-    evaluate, Fall, FallReason, Foot, ObjectiveSettings, ObjectiveTerms, Penalties, StepRule,
-    Weights,
+    evaluate, window_trapezoid, Fall, FallReason, Foot, ObjectiveSettings, ObjectiveTerms,
+    Penalties, StepRule, Weights,
 };
 pub use segment_angles::{SegmentAngles, TargetError, TargetMotion, SEGMENTS};
 pub use trajectory::{

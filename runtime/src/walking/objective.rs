@@ -415,6 +415,36 @@ fn lerp(traj: &Trajectory, k: usize, t: f64, f: impl Fn(usize) -> f64) -> f64 {
     f(k - 1) + w * (f(k) - f(k - 1))
 }
 
+/// The objective's energy rule: per component, the trapezoid of the rates `rate(k, out)` at the
+/// samples `times[0..=k_end]` over `[times[0], t_end]`, the last interval cut at `t_end` with
+/// the rate interpolated there; the integrals are written to `out` (one per component). Each
+/// sample's rate is asked for once, in order. [`evaluate`] uses it for the energy term; an
+/// analysis that splits the energy (by muscle, say) gets parts that add up to it.
+pub fn window_trapezoid(
+    times: &[f64],
+    k_end: usize,
+    t_end: f64,
+    rate: &mut dyn FnMut(usize, &mut [f64]),
+    out: &mut [f64],
+) {
+    let n = out.len();
+    out.fill(0.0);
+    let (mut p0, mut p1) = (vec![0.0; n], vec![0.0; n]);
+    rate(0, &mut p0);
+    for k in 1..=k_end {
+        rate(k, &mut p1);
+        let (t0, t1) = (times[k - 1], times[k].min(t_end));
+        if t1 > t0 {
+            let w = (t1 - t0) / (times[k] - t0);
+            for i in 0..n {
+                let end = p0[i] + w * (p1[i] - p0[i]);
+                out[i] += 0.5 * (p0[i] + end) * (t1 - t0);
+            }
+        }
+        std::mem::swap(&mut p0, &mut p1);
+    }
+}
+
 fn power_total(p: &MusclePower) -> [f64; 4] {
     [
         p.activation_maintenance,
@@ -600,19 +630,13 @@ pub fn evaluate(
 
     // Energy: trapezoid over [0, t_end].
     let mut e = [0.0; 4];
-    for k in 1..=k_end {
-        let (t0, t1) = (traj.times[k - 1], traj.times[k].min(t_end));
-        if t1 <= t0 {
-            continue;
-        }
-        let p0 = power_total(&traj.muscle_power[k - 1]);
-        let p1raw = power_total(&traj.muscle_power[k]);
-        let w = (t1 - t0) / (traj.times[k] - t0);
-        for i in 0..4 {
-            let p1 = p0[i] + w * (p1raw[i] - p0[i]);
-            e[i] += 0.5 * (p0[i] + p1) * (t1 - t0);
-        }
-    }
+    window_trapezoid(
+        &traj.times,
+        k_end,
+        t_end,
+        &mut |k, p| p.copy_from_slice(&power_total(&traj.muscle_power[k])),
+        &mut e,
+    );
     let t0 = traj.times[0];
     terms.energy = EnergyTotals {
         activation_maintenance: e[0],

@@ -10,7 +10,9 @@
 //! `s` of the generated head pose (step [`ACCELERATION_STEP`]; the error is that of the
 //! difference on a smooth function, not of the time grid).
 
-use crate::muscle::energy::{basal_power, energy_mass, muscle_power, EnergyParams, MusclePower};
+use crate::muscle::energy::{
+    basal_power, muscle_power, with_energy_masses, EnergyParams, MusclePower,
+};
 use crate::muscle::MuscleParams;
 use crate::musculoskeletal::{contact_sides, Outputs, StateLayout};
 use crate::system::{Pose, System};
@@ -141,7 +143,8 @@ pub struct TrajectoryRecorder<'a> {
     bodies: ObjectiveBodies,
     /// Head point in the head frame (m).
     head_point: Vec3,
-    /// Muscle parameters with the energy model's masses ([`energy_mass`]).
+    /// Muscle parameters with the energy model's masses
+    /// ([`crate::muscle::energy::energy_mass`]).
     params: Vec<MuscleParams>,
     energy: EnergyParams,
     right: Vec<usize>,
@@ -175,14 +178,7 @@ impl<'a> TrajectoryRecorder<'a> {
             });
         }
         let n = sys.n_q();
-        let params = sys
-            .muscle_params()
-            .iter()
-            .map(|p| MuscleParams {
-                mass: energy_mass(p),
-                ..*p
-            })
-            .collect();
+        let params = with_energy_masses(sys.muscle_params());
         Ok(TrajectoryRecorder {
             sys,
             layout: StateLayout::of(sys),

@@ -13,8 +13,9 @@
 use super::plot::{PALETTE, SIMULATION};
 use crate::walking::WalkRecord;
 use plotters::prelude::*;
-use runtime::muscle::energy::{energy_mass, energy_per_metre, muscle_power, EnergyParams};
-use runtime::muscle::{evaluate_at, MuscleParams, MuscleState};
+use runtime::muscle::energy::{energy_per_metre, muscle_power, with_energy_masses, EnergyParams};
+use runtime::muscle::{evaluate_at, MuscleState};
+use runtime::walking::window_trapezoid;
 use std::path::Path;
 
 /// One muscle's share of the energy.
@@ -94,14 +95,7 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
         return None;
     }
     let energy = EnergyParams::default();
-    let params: Vec<MuscleParams> = sys
-        .muscle_params()
-        .iter()
-        .map(|p| MuscleParams {
-            mass: energy_mass(p),
-            ..*p
-        })
-        .collect();
+    let params = with_energy_masses(sys.muscle_params());
     let cos: Vec<f64> = params.iter().map(|p| p.pennation.cos()).collect();
     let (mut length, mut speed) = (vec![0.0; m], vec![0.0; m]);
     let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
@@ -126,36 +120,17 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
             .total();
         }
     };
+    // The objective's samples and rule: rows up to the first at or after t_end.
     let times = &rec.times;
-    let (mut p0, mut p1) = (vec![0.0; m], vec![0.0; m]);
+    let k_end = times.partition_point(|&t| t < t_end).min(times.len() - 1);
     let mut joules = vec![0.0; m];
-    let (mut activation_sum, mut rows) = (vec![0.0; m], 0usize);
-    power_at(0, &mut p0);
-    for k in 0..times.len() {
-        if times[k] <= t_end {
-            rows += 1;
-            for (s, a) in activation_sum
-                .iter_mut()
-                .zip(&rec.states[k][2 * n..2 * n + m])
-            {
-                *s += a;
-            }
+    window_trapezoid(times, k_end, t_end, &mut power_at, &mut joules);
+    let rows = times.iter().filter(|&&t| t <= t_end).count();
+    let mut activation_sum = vec![0.0; m];
+    for x in &rec.states[..rows] {
+        for (s, a) in activation_sum.iter_mut().zip(&x[2 * n..2 * n + m]) {
+            *s += a;
         }
-        if k == 0 {
-            continue;
-        }
-        let (t0, t1) = (times[k - 1], times[k].min(t_end));
-        if t1 <= t0 {
-            break;
-        }
-        power_at(k, &mut p1);
-        // The objective's trapezoid, the last interval cut at t_end.
-        let w = (t1 - t0) / (times[k] - t0);
-        for i in 0..m {
-            let end = p0[i] + w * (p1[i] - p0[i]);
-            joules[i] += 0.5 * (p0[i] + end) * (t1 - t0);
-        }
-        std::mem::swap(&mut p0, &mut p1);
     }
     let body_mass = rec.trajectory.body_mass;
     let per_metre = |j: f64| energy_per_metre(j, body_mass, distance).unwrap_or(f64::NAN);
