@@ -679,6 +679,47 @@ fn energy_by_muscle_adds_up_to_the_objectives_energy_per_metre() {
         "{} {gross}",
         b.gross()
     );
+    // By term: the objective's own totals (J) per metre, term by term.
+    let e = &rec.terms.energy;
+    let per_metre = |j: f64| j / (rec.trajectory.body_mass * rec.terms.distance);
+    let c = &b.components;
+    let close = |a: f64, b: f64, what: &str| {
+        assert!(
+            (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+            "{what}: {a} vs {b}"
+        );
+    };
+    close(
+        c.activation_maintenance,
+        per_metre(e.activation_maintenance),
+        "activation",
+    );
+    close(
+        c.shortening_heat + c.lengthening_heat,
+        per_metre(e.shortening_lengthening),
+        "shortening and lengthening heat",
+    );
+    close(c.heat_floor, per_metre(e.heat_floor), "heat floor");
+    close(c.positive_work + c.negative_work, per_metre(e.work), "work");
+    close(c.total(), b.net(), "components against muscles");
+    assert!(c.activation_maintenance > 0.0 && c.shortening_heat >= 0.0);
+    assert!(c.lengthening_heat >= 0.0 && c.positive_work >= 0.0 && c.negative_work <= 0.0);
+    // Umberger 2010 on the same motion: lengthening heat 0.3/4 of 2003's, no negative work,
+    // the other heat and the positive work unchanged.
+    let d = &b.components_umberger2010;
+    close(
+        d.lengthening_heat,
+        0.075 * c.lengthening_heat,
+        "2010 lengthening heat",
+    );
+    assert_eq!(d.negative_work, 0.0);
+    close(
+        d.activation_maintenance,
+        c.activation_maintenance,
+        "2010 activation",
+    );
+    close(d.shortening_heat, c.shortening_heat, "2010 shortening heat");
+    close(d.positive_work, c.positive_work, "2010 positive work");
     let ranked = b.ranked();
     assert!(ranked
         .windows(2)

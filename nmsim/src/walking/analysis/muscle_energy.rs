@@ -13,7 +13,9 @@
 use super::plot::{PALETTE, SIMULATION};
 use crate::walking::WalkRecord;
 use plotters::prelude::*;
-use runtime::muscle::energy::{energy_per_metre, muscle_power, with_energy_masses, EnergyParams};
+use runtime::muscle::energy::{
+    energy_per_metre, muscle_power, with_energy_masses, EnergyParams, MusclePower,
+};
 use runtime::muscle::{evaluate_at, MuscleState};
 use runtime::walking::window_trapezoid;
 use std::path::Path;
@@ -28,11 +30,95 @@ pub struct MuscleEnergy {
     pub mean_activation: f64,
 }
 
+/// The muscles' energy per metre split by the terms of the energy model (J/(kg·m)), summed
+/// over all muscles: what the energy is spent on. Heat that only holds (activation and
+/// maintenance) against heat and work of moving fibres says whether a gait is expensive by
+/// co-contraction or by doing work.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnergyComponents {
+    /// Activation and maintenance heat.
+    pub activation_maintenance: f64,
+    /// Shortening heat (rows where the CE shortens).
+    pub shortening_heat: f64,
+    /// Lengthening heat (rows where the CE lengthens).
+    pub lengthening_heat: f64,
+    /// What the 1 W/kg floor of each muscle's heat rate adds.
+    pub heat_floor: f64,
+    /// Positive CE work (shortening under load).
+    pub positive_work: f64,
+    /// Negative CE work (lengthening under load; zero or below), counted by the 2003 model.
+    pub negative_work: f64,
+}
+
+impl EnergyComponents {
+    /// Their sum: the muscles' (net) energy per metre.
+    pub fn total(&self) -> f64 {
+        self.activation_maintenance
+            + self.shortening_heat
+            + self.lengthening_heat
+            + self.heat_floor
+            + self.positive_work
+            + self.negative_work
+    }
+
+    fn from_slice(v: &[f64]) -> Self {
+        EnergyComponents {
+            activation_maintenance: v[0],
+            shortening_heat: v[1],
+            lengthening_heat: v[2],
+            heat_floor: v[3],
+            positive_work: v[4],
+            negative_work: v[5],
+        }
+    }
+
+    fn to_json(self) -> serde_json::Value {
+        serde_json::json!({
+            "activation_maintenance_heat": self.activation_maintenance,
+            "shortening_heat": self.shortening_heat,
+            "lengthening_heat": self.lengthening_heat,
+            "heat_floor": self.heat_floor,
+            "positive_work": self.positive_work,
+            "negative_work": self.negative_work,
+            "muscles_total": self.total(),
+        })
+    }
+}
+
+/// Per muscle power split into [`EnergyComponents`]' six terms (W), in their order.
+fn split_power(p: &MusclePower, v_ce: f64) -> [f64; 6] {
+    let (shortening, lengthening) = if v_ce <= 0.0 {
+        (p.shortening_lengthening, 0.0)
+    } else {
+        (0.0, p.shortening_lengthening)
+    };
+    let (positive, negative) = if p.work >= 0.0 {
+        (p.work, 0.0)
+    } else {
+        (0.0, p.work)
+    };
+    [
+        p.activation_maintenance,
+        shortening,
+        lengthening,
+        p.heat_floor,
+        positive,
+        negative,
+    ]
+}
+
 /// The energy per metre of a walk, muscle by muscle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnergyBreakdown {
     /// In the model's muscle order.
     pub muscles: Vec<MuscleEnergy>,
+    /// The muscles' energy by term of the energy model the objective uses (Umberger et al.
+    /// 2003, `EnergyParams::default`).
+    pub components: EnergyComponents,
+    /// The same motion under Umberger (2010)'s parameters (lengthening heat `0.3 α_ST`
+    /// instead of `4 α_ST`, negative work not counted): how much of the cost is the 2003
+    /// model's choice, not the gait's.
+    pub components_umberger2010: EnergyComponents,
     /// The basal rate's part (J/(kg·m)).
     pub basal_j_per_kg_m: f64,
     /// End of the window (s) and the centre of mass's forward displacement over it (m).
@@ -78,6 +164,11 @@ impl EnergyBreakdown {
             "gross_j_per_kg_m": self.gross(),
             "net_j_per_kg_m": self.net(),
             "basal_j_per_kg_m": self.basal_j_per_kg_m,
+            "components_j_per_kg_m": self.components.to_json(),
+            "umberger2010": {
+                "components_j_per_kg_m": self.components_umberger2010.to_json(),
+                "gross_j_per_kg_m": self.components_umberger2010.total() + self.basal_j_per_kg_m,
+            },
             "muscles": muscles,
         })
     }
@@ -95,35 +186,49 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
         return None;
     }
     let energy = EnergyParams::default();
+    let energy_2010 = EnergyParams::umberger2010();
     let params = with_energy_masses(sys.muscle_params());
     let cos: Vec<f64> = params.iter().map(|p| p.pennation.cos()).collect();
     let (mut length, mut speed) = (vec![0.0; m], vec![0.0; m]);
     let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
-    // Muscle power (W) at row k, per muscle.
+    // Muscle power (W) at row k: per muscle (`out[..m]`), then summed over the muscles by
+    // term, under the 2003 parameters (`out[m..m + 6]`) and the 2010 ones (`out[m + 6..]`).
     let mut power_at = |k: usize, out: &mut [f64]| {
         let x = &rec.states[k];
         sys.muscle_paths(&x[..n], &x[n..2 * n], &mut length, &mut speed, &mut lines);
+        let (per_muscle, terms) = out.split_at_mut(m);
+        terms.fill(0.0);
         for i in 0..m {
             let state = MuscleState {
                 activation: x[2 * n + i],
                 l_ce: x[2 * n + m + i],
             };
             let o = evaluate_at(&params[i], cos[i], &state, rec.stim[k][i], length[i]);
-            out[i] = muscle_power(
-                &params[i],
-                &energy,
-                rec.stim[k][i],
-                state.activation,
-                state.l_ce,
-                &o.contraction,
-            )
-            .total();
+            let power = |e: &EnergyParams| {
+                muscle_power(
+                    &params[i],
+                    e,
+                    rec.stim[k][i],
+                    state.activation,
+                    state.l_ce,
+                    &o.contraction,
+                )
+            };
+            let p = power(&energy);
+            per_muscle[i] = p.total();
+            let v_ce = o.contraction.v_ce;
+            let parts = split_power(&p, v_ce)
+                .into_iter()
+                .chain(split_power(&power(&energy_2010), v_ce));
+            for (t, part) in terms.iter_mut().zip(parts) {
+                *t += part;
+            }
         }
     };
     // The objective's samples and rule: rows up to the first at or after t_end.
     let times = &rec.times;
     let k_end = times.partition_point(|&t| t < t_end).min(times.len() - 1);
-    let mut joules = vec![0.0; m];
+    let mut joules = vec![0.0; m + 12];
     window_trapezoid(times, k_end, t_end, &mut power_at, &mut joules);
     let rows = times.iter().filter(|&&t| t <= t_end).count();
     let mut activation_sum = vec![0.0; m];
@@ -134,6 +239,7 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
     }
     let body_mass = rec.trajectory.body_mass;
     let per_metre = |j: f64| energy_per_metre(j, body_mass, distance).unwrap_or(f64::NAN);
+    let split: Vec<f64> = joules[m..].iter().map(|&j| per_metre(j)).collect();
     let muscles = sys
         .muscle_names()
         .iter()
@@ -146,6 +252,8 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
         .collect();
     Some(EnergyBreakdown {
         muscles,
+        components: EnergyComponents::from_slice(&split[..6]),
+        components_umberger2010: EnergyComponents::from_slice(&split[6..]),
         basal_j_per_kg_m: per_metre(rec.terms.energy.basal),
         t_end,
         distance_m: distance,
@@ -161,10 +269,10 @@ pub fn draw(b: &EnergyBreakdown, shown: usize, dir: &Path) -> anyhow::Result<()>
     let ranked = b.ranked();
     let top = &ranked[..shown.min(ranked.len())];
     let top_sum: f64 = top.iter().map(|e| e.j_per_kg_m).sum();
-    let height = 110 + 22 * top.len() as u32;
+    let height = 132 + 22 * top.len() as u32;
     let root = BitMapBackend::new(&path, (900, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(&e))?;
-    let (head, body) = root.split_vertically(62);
+    let (head, body) = root.split_vertically(84);
     head.draw(&Text::new(
         format!(
             "Metabolic energy by muscle: {:.2} J/(kg·m) gross = {:.2} muscles + {:.2} basal",
@@ -186,6 +294,22 @@ pub fn draw(b: &EnergyBreakdown, shown: usize, dir: &Path) -> anyhow::Result<()>
             100.0 * top_sum / b.net()
         ),
         (10, 34),
+        ("sans-serif", 12),
+    ))
+    .map_err(|e| fail(&e))?;
+    let c = &b.components;
+    head.draw(&Text::new(
+        format!(
+            "by term: activation-maintenance heat {:.2}, shortening heat {:.2}, lengthening heat {:.2}, floor {:.2}, work {:+.2} / {:+.2}; Umberger 2010 on this motion: {:.2} gross",
+            c.activation_maintenance,
+            c.shortening_heat,
+            c.lengthening_heat,
+            c.heat_floor,
+            c.positive_work,
+            c.negative_work,
+            b.components_umberger2010.total() + b.basal_j_per_kg_m
+        ),
+        (10, 56),
         ("sans-serif", 12),
     ))
     .map_err(|e| fail(&e))?;
