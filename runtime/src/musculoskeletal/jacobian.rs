@@ -650,7 +650,9 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
         for case in 0..200 {
-            let mut a: Vec<f64> = (0..n * n).map(|_| next() * 10f64.powf(6.0 * next())).collect();
+            let mut a: Vec<f64> = (0..n * n)
+                .map(|_| next() * 10f64.powf(6.0 * next()))
+                .collect();
             let mut x: Vec<f64> = (0..n).map(|_| next() * 10f64.powf(6.0 * next())).collect();
             match case {
                 0 => x.fill(0.0),
