@@ -13,6 +13,8 @@ pub mod kudo1seg;
 #[rustfmt::skip]
 pub mod kudo2seg;
 #[rustfmt::skip]
+pub mod kudo2seg_hip;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -31,6 +33,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &free_body::FreeBody,
         &kudo1seg::Kudo1seg,
         &kudo2seg::Kudo2seg,
+        &kudo2seg_hip::Kudo2segHip,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,
