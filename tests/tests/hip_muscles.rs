@@ -1,0 +1,159 @@
+//! The lumped hip muscles against the gait2392 muscle groups they stand for (an independent
+//! source: OpenSim 4.6's `computeMomentArm` on gait2392's generic model, whose pelvis and
+//! thigh frames kudo2seg uses).
+//!
+//! Appendix F lumps gait2392's three bundles of gluteus maximus, medius, minimus and adductor
+//! magnus into one muscle each but copies ONE bundle's path (glut_max1, glut_med1, glut_min3,
+//! add_mag1) with the whole group's F_max. The reference below is the group's capacity
+//! rescaled to kudo's F_max, `F_max · Σ_b F_b·r_b / Σ_b F_b` (N·m, `r = −∂L/∂q`), computed with
+//! OpenSim from gait2392's bundles (scripts outside the repository, numbers recorded here;
+//! models/kudo2seg_hip.toml gives the method). `kudo2seg` keeps appendix F (the thesis's
+//! model) and differs from its groups as recorded; `kudo2seg_hip` re-paths the four muscles and
+//! must act like the groups.
+//!
+//! The moment arms here are central differences of the generated path lengths.
+
+use runtime::system::System;
+
+/// (muscle, pose, [hip flexion, hip adduction, hip rotation] capacity in N·m).
+type Capacities = [(&'static str, Pose, [f64; 3]); 8];
+
+#[derive(Clone, Copy, Debug)]
+enum Pose {
+    Neutral,
+    /// Hip flexion +30°, everything else zero.
+    HipFlexed30,
+}
+
+/// The gait2392 groups' capacities at kudo's F_max (OpenSim 4.6, gait2392 generic).
+const GAIT2392_GROUPS: Capacities = [
+    ("GMAXI_r", Pose::Neutral, [-136.1, 2.9, -52.0]),
+    ("GMEDI_r", Pose::Neutral, [-47.6, -103.6, -8.1]),
+    ("GMINI_r", Pose::Neutral, [-6.8, -42.7, 5.2]),
+    ("ADDMA_r", Pose::Neutral, [-55.7, 136.1, 1.5]),
+    ("GMAXI_r", Pose::HipFlexed30, [-117.5, -16.5, -25.9]),
+    ("GMEDI_r", Pose::HipFlexed30, [-34.6, -88.0, 41.9]),
+    ("GMINI_r", Pose::HipFlexed30, [-2.0, -34.3, 24.8]),
+    ("ADDMA_r", Pose::HipFlexed30, [-106.0, 125.8, -4.4]),
+];
+
+/// kudo2seg (appendix F's single bundles) as OpenSim computes it on the exported model.
+const KUDO2SEG_APPENDIX_F: Capacities = [
+    ("GMAXI_r", Pose::Neutral, [-107.8, -65.9, -49.0]),
+    ("GMEDI_r", Pose::Neutral, [-35.0, -115.7, 49.4]),
+    ("GMINI_r", Pose::Neutral, [-11.1, -40.1, -8.1]),
+    ("ADDMA_r", Pose::Neutral, [-1.5, 179.1, -7.1]),
+    ("GMAXI_r", Pose::HipFlexed30, [-86.3, -69.4, -8.4]),
+    ("GMEDI_r", Pose::HipFlexed30, [-12.0, -81.3, 94.4]),
+    ("GMINI_r", Pose::HipFlexed30, [-7.2, -37.0, 12.3]),
+    ("ADDMA_r", Pose::HipFlexed30, [-61.0, 163.2, -23.1]),
+];
+
+const HIP: [&str; 3] = ["hip_flexion_r", "hip_adduction_r", "hip_rotation_r"];
+
+fn index(names: &[&str], name: &str) -> usize {
+    names
+        .iter()
+        .position(|n| *n == name)
+        .unwrap_or_else(|| panic!("no {name}"))
+}
+
+/// `F_max · (−∂L/∂q)` of muscle `m` about the three hip coordinates of its side at `pose`
+/// (N·m; the pose flexes that side's hip).
+fn capacity(sys: &dyn System, m: &str, pose: Pose) -> [f64; 3] {
+    let n = sys.n_q();
+    let side = |c: &str| {
+        if m.ends_with("_l") {
+            format!(
+                "{}_l",
+                c.strip_suffix("_r").expect("a right-side coordinate")
+            )
+        } else {
+            c.to_string()
+        }
+    };
+    let mut q = vec![0.0; n];
+    if let Pose::HipFlexed30 = pose {
+        q[index(sys.coordinate_names(), &side("hip_flexion_r"))] = 30f64.to_radians();
+    }
+    let i = index(sys.muscle_names(), m);
+    let length = |q: &[f64]| {
+        let n_m = sys.muscle_names().len();
+        let (mut l, mut v) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+        sys.muscle_paths(q, &vec![0.0; n], &mut l, &mut v, &mut lines);
+        l[i]
+    };
+    let fmax = sys.muscle_params()[i].fmax;
+    HIP.map(|c| {
+        let k = index(sys.coordinate_names(), &side(c));
+        let h = 1e-6;
+        let (mut plus, mut minus) = (q.clone(), q.clone());
+        plus[k] += h;
+        minus[k] -= h;
+        -fmax * (length(&plus) - length(&minus)) / (2.0 * h)
+    })
+}
+
+fn model(name: &str) -> &'static dyn System {
+    generated::find(name).unwrap_or_else(|| panic!("{name} is generated"))
+}
+
+/// The generated kudo2seg reproduces the OpenSim figures of its own export (an independent
+/// path computation) to 0.1 N·m (the recorded figures' rounding): this is appendix F as
+/// transcribed, differences from the groups included.
+#[test]
+fn kudo2seg_hips_are_appendix_fs_single_bundles() {
+    let sys = model("kudo2seg");
+    for (m, pose, expected) in KUDO2SEG_APPENDIX_F {
+        let got = capacity(sys, m, pose);
+        for (c, (g, e)) in HIP.iter().zip(got.iter().zip(expected)) {
+            assert!((g - e).abs() < 0.11, "{m} {pose:?} {c}: {g:.2} vs {e}");
+        }
+    }
+    // The finding, in the generated model: GMAXI abducts strongly where its group is about
+    // neutral, GMEDI rotates internally where its group rotates externally.
+    assert!(capacity(sys, "GMAXI_r", Pose::Neutral)[1] < -60.0);
+    assert!(capacity(sys, "GMEDI_r", Pose::Neutral)[2] > 40.0);
+}
+
+/// kudo2seg_hip acts about the hip like the gait2392 groups: every capacity within 12 N·m or
+/// 15 % of the group's, with the group's sign where the group's exceeds 5 N·m, where kudo2seg
+/// is off by up to 66 N·m with the wrong sign.
+#[test]
+fn kudo2seg_hip_acts_like_the_gait2392_groups() {
+    let sys = model("kudo2seg_hip");
+    let base = model("kudo2seg");
+    for (m, pose, group) in GAIT2392_GROUPS {
+        let got = capacity(sys, m, pose);
+        let before = capacity(base, m, pose);
+        for (k, c) in HIP.iter().enumerate() {
+            let (g, r) = (got[k], group[k]);
+            assert!(
+                (g - r).abs() <= 12f64.max(0.15 * r.abs()),
+                "{m} {pose:?} {c}: {g:.1} N m against the group's {r} (kudo2seg {:.1})",
+                before[k]
+            );
+            if r.abs() > 5.0 {
+                assert_eq!(g.signum(), r.signum(), "{m} {pose:?} {c}: {g:.1} vs {r}");
+            }
+        }
+        // The left side mirrors the right: the same capacity about the left coordinates.
+        let left = capacity(sys, &format!("{}_l", m.strip_suffix("_r").unwrap()), pose);
+        for k in 0..3 {
+            assert!(
+                (left[k] - got[k]).abs() < 1e-6,
+                "{m} {pose:?}: left {left:?} right {got:?}"
+            );
+        }
+    }
+    // Everything else is kudo2seg's: same muscles in the same order, same strengths.
+    assert_eq!(sys.muscle_names(), base.muscle_names());
+    for (a, b) in sys.muscle_params().iter().zip(base.muscle_params()) {
+        assert_eq!(
+            (a.fmax, a.fast_twitch_fraction, a.mass),
+            (b.fmax, b.fast_twitch_fraction, b.mass)
+        );
+    }
+    assert_eq!(sys.total_mass(), base.total_mass());
+}
