@@ -67,14 +67,6 @@ pub(super) struct StiffJacobian {
     /// `B = cK + Rᵀ diag(−c·F'_MTU − c²·F'_L·g·V'_MTU) R` at the factored shift: what the
     /// right-hand side of the speed block takes from `v_q` (see `solve_shifted`).
     from_q: Vec<f64>,
-    /// `Mᵀ` and `Bᵀ` (column-major copies), so that the right-hand sides `M v_u + B v_q`
-    /// accumulate column by column: every row's sum in the same order as a row-wise dot
-    /// product (so the same rounding), but over contiguous columns the compiler vectorises.
-    mass_t: Vec<f64>,
-    from_q_t: Vec<f64>,
-    /// The two sums of each right-hand side row, accumulated column by column.
-    rhs_mass: Vec<f64>,
-    rhs_from_q: Vec<f64>,
     /// Dense LU of the speed block of `I − cW` (see [`LinearlyImplicitOde::solve_shifted`]).
     lu: Vec<f64>,
     pivots: Vec<usize>,
@@ -127,10 +119,6 @@ impl StiffJacobian {
             damping: vec![0.0; n * n],
             stiffness: vec![0.0; n * n],
             from_q: vec![0.0; n * n],
-            mass_t: vec![0.0; n * n],
-            from_q_t: vec![0.0; n * n],
-            rhs_mass: vec![0.0; n],
-            rhs_from_q: vec![0.0; n],
             lu: vec![0.0; n * n],
             pivots: vec![0; n],
             factored_shift: None,
@@ -513,7 +501,6 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         }
 
         sys.mass_matrix(state.q, &mut jac.mass);
-        transpose(&jac.mass, n, &mut jac.mass_t);
         jac.factored_shift = None;
         Ok(())
     }
@@ -566,7 +553,6 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             {
                 *a = m - c * (d + b);
             }
-            transpose(&jac.from_q, n, &mut jac.from_q_t);
             crate::solve::lu_factor(&mut jac.lu, n, &mut jac.pivots).map_err(|k| {
                 OdeError::new(format!(
                     "model `{}`: the implicit step's matrix is singular at coordinate {k}",
@@ -578,12 +564,14 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         let (vq, rest) = v.split_at_mut(n);
         let (vu, rest) = rest.split_at_mut(n);
         let (va, vl) = rest.split_at_mut(n_m);
-        // rhs = M v_u + B v_q, as `Σ_k m_rk v_u,k + Σ_k b_rk v_q,k` row by row (each sum from
-        // the start value of `f64`'s `Sum`, in k order), accumulated over the columns.
-        multiply_by_columns(&jac.mass_t, vu, &mut jac.rhs_mass);
-        multiply_by_columns(&jac.from_q_t, vq, &mut jac.rhs_from_q);
-        for ((r, m), b) in jac.rhs.iter_mut().zip(&jac.rhs_mass).zip(&jac.rhs_from_q) {
-            *r = m + b;
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        for ((r, m), b) in jac
+            .rhs
+            .iter_mut()
+            .zip(jac.mass.chunks_exact(n))
+            .zip(jac.from_q.chunks_exact(n))
+        {
+            *r = dot(m, vu) + dot(b, vq);
         }
         let offsets = jac.arm_offsets.windows(2);
         for ((bounds, f), v_l) in offsets.zip(&jac.coupling).zip(vl.iter()) {
@@ -610,72 +598,10 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
     }
 }
 
-/// `t = aᵀ` for a row-major `n × n` matrix `a`.
-fn transpose(a: &[f64], n: usize, t: &mut [f64]) {
-    for (i, row) in a.chunks_exact(n).enumerate() {
-        for (j, &x) in row.iter().enumerate() {
-            t[j * n + i] = x;
-        }
-    }
-}
-
-/// `y = A x` from `A`'s columns (`columns` row-major holds `Aᵀ`): `y_r = Σ_k a_rk x_k` with
-/// every sum formed in k order from the start value of `f64`'s `Sum`, exactly the rounding of
-/// a row-wise `iter().map(a·x).sum()`, one column at a time so that the rows vectorise.
-fn multiply_by_columns(columns: &[f64], x: &[f64], y: &mut [f64]) {
-    let start: f64 = std::iter::empty::<f64>().sum();
-    y.fill(start);
-    for (column, &xk) in columns.chunks_exact(y.len()).zip(x) {
-        for (yr, &a) in y.iter_mut().zip(column) {
-            *yr += a * xk;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::contact::{contact_force, THESIS};
-
-    /// The column-wise product is the row-wise dot product bit for bit, signed zeros and
-    /// non-finite values included (the shifted solve's results must not change with it).
-    #[test]
-    fn column_products_round_like_row_dot_products() {
-        let n = 24;
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
-        for case in 0..200 {
-            let mut a: Vec<f64> = (0..n * n)
-                .map(|_| next() * 10f64.powf(6.0 * next()))
-                .collect();
-            let mut x: Vec<f64> = (0..n).map(|_| next() * 10f64.powf(6.0 * next())).collect();
-            match case {
-                0 => x.fill(0.0),
-                1 => x.fill(-0.0),
-                2 => a.iter_mut().for_each(|v| *v = -v.abs() * 0.0),
-                3 => x[5] = f64::NAN,
-                4 => a[7] = f64::INFINITY,
-                _ => {}
-            }
-            let mut t = vec![0.0; n * n];
-            transpose(&a, n, &mut t);
-            let mut y = vec![1.0; n];
-            multiply_by_columns(&t, &x, &mut y);
-            for (r, row) in a.chunks_exact(n).enumerate() {
-                let dot: f64 = row.iter().zip(&x).map(|(m, v)| m * v).sum();
-                assert!(
-                    dot.to_bits() == y[r].to_bits() || (dot.is_nan() && y[r].is_nan()),
-                    "case {case} row {r}: {dot:e} vs {:e}",
-                    y[r]
-                );
-            }
-        }
-    }
 
     #[test]
     fn coloured_probes_recover_a_sparse_linear_map() {
