@@ -51,6 +51,33 @@ pub struct EnergyComponents {
 }
 
 impl EnergyComponents {
+    /// Number of terms, the length of [`EnergyComponents::parts`].
+    const LEN: usize = 6;
+
+    /// One muscle's power (W) split into the terms, in the order of [`Self::from_slice`]:
+    /// its shortening-or-lengthening heat by the sign of `v_ce` (as [`muscle_power`] chose
+    /// it), its work by its own sign.
+    fn parts(p: &MusclePower, v_ce: f64) -> [f64; Self::LEN] {
+        let (shortening, lengthening) = if v_ce <= 0.0 {
+            (p.shortening_lengthening, 0.0)
+        } else {
+            (0.0, p.shortening_lengthening)
+        };
+        let (positive, negative) = if p.work >= 0.0 {
+            (p.work, 0.0)
+        } else {
+            (0.0, p.work)
+        };
+        [
+            p.activation_maintenance,
+            shortening,
+            lengthening,
+            p.heat_floor,
+            positive,
+            negative,
+        ]
+    }
+
     /// Their sum: the muscles' (net) energy per metre.
     pub fn total(&self) -> f64 {
         self.activation_maintenance
@@ -83,28 +110,6 @@ impl EnergyComponents {
             "muscles_total": self.total(),
         })
     }
-}
-
-/// Per muscle power split into [`EnergyComponents`]' six terms (W), in their order.
-fn split_power(p: &MusclePower, v_ce: f64) -> [f64; 6] {
-    let (shortening, lengthening) = if v_ce <= 0.0 {
-        (p.shortening_lengthening, 0.0)
-    } else {
-        (0.0, p.shortening_lengthening)
-    };
-    let (positive, negative) = if p.work >= 0.0 {
-        (p.work, 0.0)
-    } else {
-        (0.0, p.work)
-    };
-    [
-        p.activation_maintenance,
-        shortening,
-        lengthening,
-        p.heat_floor,
-        positive,
-        negative,
-    ]
 }
 
 /// The energy per metre of a walk, muscle by muscle.
@@ -192,7 +197,7 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
     let (mut length, mut speed) = (vec![0.0; m], vec![0.0; m]);
     let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
     // Muscle power (W) at row k: per muscle (`out[..m]`), then summed over the muscles by
-    // term, under the 2003 parameters (`out[m..m + 6]`) and the 2010 ones (`out[m + 6..]`).
+    // term, under the 2003 parameters and then the 2010 ones (`EnergyComponents::LEN` each).
     let mut power_at = |k: usize, out: &mut [f64]| {
         let x = &rec.states[k];
         sys.muscle_paths(&x[..n], &x[n..2 * n], &mut length, &mut speed, &mut lines);
@@ -217,9 +222,9 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
             let p = power(&energy);
             per_muscle[i] = p.total();
             let v_ce = o.contraction.v_ce;
-            let parts = split_power(&p, v_ce)
+            let parts = EnergyComponents::parts(&p, v_ce)
                 .into_iter()
-                .chain(split_power(&power(&energy_2010), v_ce));
+                .chain(EnergyComponents::parts(&power(&energy_2010), v_ce));
             for (t, part) in terms.iter_mut().zip(parts) {
                 *t += part;
             }
@@ -228,7 +233,7 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
     // The objective's samples and rule: rows up to the first at or after t_end.
     let times = &rec.times;
     let k_end = times.partition_point(|&t| t < t_end).min(times.len() - 1);
-    let mut joules = vec![0.0; m + 12];
+    let mut joules = vec![0.0; m + 2 * EnergyComponents::LEN];
     window_trapezoid(times, k_end, t_end, &mut power_at, &mut joules);
     let rows = times.iter().filter(|&&t| t <= t_end).count();
     let mut activation_sum = vec![0.0; m];
@@ -240,6 +245,7 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
     let body_mass = rec.trajectory.body_mass;
     let per_metre = |j: f64| energy_per_metre(j, body_mass, distance).unwrap_or(f64::NAN);
     let split: Vec<f64> = joules[m..].iter().map(|&j| per_metre(j)).collect();
+    let (split_2003, split_2010) = split.split_at(EnergyComponents::LEN);
     let muscles = sys
         .muscle_names()
         .iter()
@@ -252,8 +258,8 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
         .collect();
     Some(EnergyBreakdown {
         muscles,
-        components: EnergyComponents::from_slice(&split[..6]),
-        components_umberger2010: EnergyComponents::from_slice(&split[6..]),
+        components: EnergyComponents::from_slice(split_2003),
+        components_umberger2010: EnergyComponents::from_slice(split_2010),
         basal_j_per_kg_m: per_metre(rec.terms.energy.basal),
         t_end,
         distance_m: distance,
