@@ -45,6 +45,14 @@ pub struct CmaesSettings {
     /// `(n + 2)/3` (module docs).
     #[serde(default)]
     pub diagonal: bool,
+    /// Lower bound on every coordinate's standard deviation `σ·√C_ii` (normalised units, a
+    /// fraction of each range; pycma's `minstd`). 0, the default, is none. Diagonal CMA-ES
+    /// raises the variances `C_ii` below it; full CMA-ES raises σ so that `σ·min D`, the
+    /// smallest standard deviation in any direction, is at least `min_std`. A parameter with
+    /// a resolution (a rounded onset time) needs it: below the resolution most samples round
+    /// onto the mean, the ranking sees no differences and the run stalls.
+    #[serde(default)]
+    pub min_std: f64,
 }
 
 fn default_tol_x() -> f64 {
@@ -66,6 +74,7 @@ impl Default for CmaesSettings {
             tol_fun: default_tol_fun(),
             stagnation_generations: default_stagnation(),
             diagonal: false,
+            min_std: 0.0,
         }
     }
 }
@@ -179,6 +188,12 @@ impl Cmaes {
                 settings.sigma0
             ));
         }
+        if !(settings.min_std.is_finite() && settings.min_std >= 0.0) {
+            return Err(format!(
+                "CMA-ES: min_std must be 0 or positive, got {}",
+                settings.min_std
+            ));
+        }
         let lambda = if settings.population == 0 {
             4 + (3.0 * (n as f64).ln()).floor() as usize
         } else {
@@ -235,6 +250,13 @@ impl Cmaes {
     /// The current step size (normalised units).
     pub fn sigma(&self) -> f64 {
         self.sigma
+    }
+
+    /// Each coordinate's current standard deviation `σ·√C_ii` (normalised units).
+    pub fn coordinate_std(&self) -> Vec<f64> {
+        (0..self.n)
+            .map(|i| self.sigma * self.cov[i * self.n + i].sqrt())
+            .collect()
     }
 
     /// The current mean in parameter units (reflected into the box).
@@ -443,7 +465,21 @@ impl Optimizer for Cmaes {
         self.generation += 1;
         self.pending_x.clear();
         self.pending_y.clear();
+        let min_std = self.settings.min_std;
+        if min_std > 0.0 && self.settings.diagonal && self.sigma.is_finite() {
+            let floor = (min_std / self.sigma).powi(2);
+            for i in 0..n {
+                let c = &mut self.cov[i * n + i];
+                *c = c.max(floor);
+            }
+        }
         self.decompose();
+        if min_std > 0.0 && !self.settings.diagonal && self.stop.is_none() {
+            let smallest = self.eig_sqrt.iter().cloned().fold(f64::MAX, f64::min);
+            if self.sigma * smallest < min_std {
+                self.sigma = min_std / smallest;
+            }
+        }
 
         if self.stop.is_none() {
             let max_sd = self.sigma

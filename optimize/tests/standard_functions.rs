@@ -188,6 +188,60 @@ fn bremermann_improves_rosenbrock() {
     assert!(v < 1e-2 * start, "rosenbrock: {start} -> {v}");
 }
 
+/// A staircase descending to 0 at the lower bound: `Σ ⌊x_i / 0.02⌋` on `[0, 1]ⁿ`, flat within
+/// each step, like a parameter rounded to a resolution.
+fn staircase(x: &[f64]) -> f64 {
+    x.iter().map(|v| (v / 0.02).floor()).sum()
+}
+
+#[test]
+fn min_std_keeps_every_coordinate_above_it_and_still_descends() {
+    let p = TestProblem {
+        function: staircase,
+        bounds: Bounds::uniform(10, 0.0, 1.0).unwrap(),
+    };
+    for diagonal in [true, false] {
+        let outcome = |min_std: f64| {
+            let mut o = Cmaes::new(
+                CmaesSettings {
+                    // A tenth of a step: most samples land on the mean's step.
+                    sigma0: 0.002,
+                    diagonal,
+                    min_std,
+                    ..Default::default()
+                },
+                p.bounds().clone(),
+                &[0.71; 10],
+                3,
+            )
+            .unwrap();
+            let mut best = f64::INFINITY;
+            while o.evaluations() < 6000 && o.stop_reason().is_none() {
+                let xs = o.ask();
+                let values: Vec<f64> = xs.iter().map(|x| staircase(x)).collect();
+                best = values.iter().cloned().fold(best, f64::min);
+                o.tell(&values);
+                let smallest = o.coordinate_std().into_iter().fold(f64::MAX, f64::min);
+                assert!(
+                    smallest >= min_std * (1.0 - 1e-12),
+                    "diagonal {diagonal}: a coordinate's std {smallest} < min_std {min_std}"
+                );
+            }
+            best
+        };
+        let (without, with) = (outcome(0.0), outcome(0.02));
+        eprintln!(
+            "staircase from 350, diagonal {diagonal}: without min_std {without}, with 0.02 {with}"
+        );
+        // Both reach it here (ties rank arbitrarily, so σ random-walks up until a sample
+        // crosses a step); min_std must not get in the way.
+        assert_eq!(
+            with, 0.0,
+            "diagonal {diagonal}: with min_std the run reaches the bottom"
+        );
+    }
+}
+
 #[test]
 fn bad_settings_are_rejected() {
     let b = Bounds::uniform(2, 0.0, 1.0).unwrap();
@@ -196,6 +250,12 @@ fn bad_settings_are_rejected() {
         ..Default::default()
     };
     assert!(Cmaes::new(bad_sigma, b.clone(), &[0.5, 0.5], 0).is_err());
+    let bad_min_std = CmaesSettings {
+        min_std: -0.1,
+        ..Default::default()
+    };
+    let err = Cmaes::new(bad_min_std, b.clone(), &[0.5, 0.5], 0).unwrap_err();
+    assert!(err.contains("min_std"), "{err}");
     assert!(Cmaes::new(CmaesSettings::default(), b.clone(), &[0.5], 0).is_err());
     let err = Cmaes::new(CmaesSettings::default(), b.clone(), &[0.5, 2.0], 0).unwrap_err();
     assert!(err.contains("parameter 1"), "{err}");

@@ -143,6 +143,8 @@ struct RawOptimizer {
     #[serde(default)]
     diagonal: Option<Spanned<bool>>,
     #[serde(default)]
+    min_std: Option<Spanned<f64>>,
+    #[serde(default)]
     step: Option<Spanned<f64>>,
     #[serde(default)]
     max_lambda: Option<Spanned<f64>>,
@@ -509,12 +511,23 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         if let Some(v) = &o.diagonal {
             s.diagonal = *v.get_ref();
         }
+        if let Some(v) = &o.min_std {
+            let x = *v.get_ref();
+            if !(x.is_finite() && (0.0..1.0).contains(&x)) {
+                return Err(c.at(
+                    v.span(),
+                    format!("`optimizer.min_std` is {x}; expected a fraction of each range, at least 0 and below 1"),
+                ));
+            }
+            s.min_std = x;
+        }
         OptimizerConfig::Cmaes(s)
     } else {
         for (key, v) in [
             ("sigma0", o.sigma0.as_ref().map(|v| v.span())),
             ("population", o.population.as_ref().map(|v| v.span())),
             ("diagonal", o.diagonal.as_ref().map(|v| v.span())),
+            ("min_std", o.min_std.as_ref().map(|v| v.span())),
         ] {
             c.not_for(
                 &format!("optimizer.{key}"),
@@ -837,6 +850,16 @@ jacobian_reuse = 4",
             panic!("cmaes");
         };
         assert!(s.diagonal);
+        assert_eq!(s.min_std, 0.0, "no floor unless asked");
+        let floored = parse_config(
+            &GOOD.replace("sigma0 = 0.1", "sigma0 = 0.1\nmin_std = 0.0015"),
+            Path::new("/tmp/runs/config.toml"),
+        )
+        .unwrap();
+        let OptimizerConfig::Cmaes(s) = &floored.optimizer else {
+            panic!("cmaes");
+        };
+        assert_eq!(s.min_std, 0.0015);
     }
 
     #[test]
@@ -871,6 +894,10 @@ jacobian_reuse = 4",
                 "/tmp/runs/config.toml:12:12: invalid type: integer `1`, expected a boolean"
             ),
             "{typed}"
+        );
+        assert_eq!(
+            err(&GOOD.replace("sigma0 = 0.1", "min_std = 1.5")),
+            "/tmp/runs/config.toml:12:11: `optimizer.min_std` is 1.5; expected a fraction of each range, at least 0 and below 1"
         );
         assert!(err(&GOOD.replace("sigma0 = 0.1", "step = 0.1"))
             .contains("`optimizer.step` does not apply to method = \"cmaes\""));
