@@ -6,7 +6,7 @@
 use clap::{Parser, Subcommand};
 use nmsim::commands::{
     compare_runs, eval, export, list, objective, optimize, probe_sigma, segments, simulate, stand,
-    torque_angle, walk,
+    static_opt, torque_angle, walk,
 };
 use nmsim::trunk_cli;
 use std::process::ExitCode;
@@ -57,6 +57,10 @@ enum Command {
     /// Draw several optimisation runs' convergence on one figure (best J, the best's RMS_ang
     /// and energy against the thesis's figures) and print where each stands.
     CompareRuns(compare_runs::CompareRunsArgs),
+    /// Static optimisation along a walk (the bundled result unless --stim): the least
+    /// activations that produce its joint moments, on its model or a variant, and what they
+    /// and the walk's own activations cost per metre (.sto, PNG, JSON).
+    StaticOpt(static_opt::StaticOptArgs),
     /// Simulate a walking result (the bundled optimised stimulation unless --stim) and write
     /// its motion (.mot), forces and activations (.sto), the analysis figures and summary.json.
     Walk(walk::WalkArgs),
@@ -81,6 +85,7 @@ fn main() -> ExitCode {
         Command::ProbeSigma(args) => probe_sigma::run(&args, &mut stdout),
         Command::CompareRuns(args) => compare_runs::run(&args, &mut stdout),
         Command::Walk(args) => walk::run(&args, &mut stdout),
+        Command::StaticOpt(args) => static_opt::run(&args, &mut stdout),
         Command::Trunk(args) => {
             // The trunk commands print to standard output themselves.
             drop(stdout);

@@ -737,3 +737,96 @@ fn energy_by_muscle_adds_up_to_the_objectives_energy_per_metre() {
     assert_eq!(&png[..4], b"\x89PNG");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Static optimisation along the first 0.4 s of the bundled walk (from the committed trial
+/// bundle, so it runs without the shared data): on the walk's own model every sample's joint
+/// moments are met, with far less activation than the walk's own and a lower energy; the
+/// re-pathed hip variant puts exactly its eight changed muscles on rigid tendons; a model with
+/// other muscles is refused by name.
+#[test]
+fn static_optimum_meets_the_walks_joint_moments_with_less_activation() {
+    use nmsim::walking::analysis::static_optimum::analyse;
+    let Some(hip) = generated::find("kudo2seg_hip") else {
+        return;
+    };
+    let (stim, config) = nmsim::walking::bundled::BUNDLED_WALK.paths().unwrap();
+    let settings = WalkSettings::read(&config).unwrap();
+    let rec = simulate_walk(&WalkInputs {
+        stimulation: stim,
+        config: WalkSettings {
+            duration: 0.4,
+            gait2392: Some(PathBuf::from("/nonexistent/Gait2392_Simbody")),
+            ..settings
+        },
+        config_source: "test".into(),
+        data: PathBuf::from("/nonexistent"),
+        models_dir: None,
+    })
+    .unwrap();
+    let own = analyse(&rec, rec.sys).unwrap();
+    assert_eq!(own.times.len(), own.activations.len());
+    assert!(own.times.len() > 150, "{} samples", own.times.len());
+    assert_eq!(
+        own.samples_missed, 0,
+        "largest miss {} N·m",
+        own.largest_miss_nm
+    );
+    assert!(own.largest_miss_nm < 1e-6, "{}", own.largest_miss_nm);
+    assert!(own.rigid_tendon.is_empty(), "{:?}", own.rigid_tendon);
+    assert!(own
+        .activations
+        .iter()
+        .flatten()
+        .all(|a| (0.01..=1.0).contains(a)));
+    assert!(
+        own.optimum.mean_sum_a2 < 0.5 * own.walk.mean_sum_a2,
+        "{:?} against {:?}",
+        own.optimum,
+        own.walk
+    );
+    assert!(
+        own.optimum.gross < own.walk.gross,
+        "{:?} {:?}",
+        own.optimum,
+        own.walk
+    );
+    // The walk's activations priced here are the objective's muscle energy but for the
+    // stimulation (here equal to the activation): within a tenth.
+    let objective = rec.terms.energy_net_per_metre.unwrap();
+    assert!(
+        (own.walk.muscles - objective).abs() < 0.1 * objective,
+        "{} against the objective's {objective}",
+        own.walk.muscles
+    );
+    let variant = analyse(&rec, hip).unwrap();
+    let mut rigid = variant.rigid_tendon.clone();
+    rigid.sort();
+    assert_eq!(
+        rigid,
+        ["ADDMA_l", "ADDMA_r", "GMAXI_l", "GMAXI_r", "GMEDI_l", "GMEDI_r", "GMINI_l", "GMINI_r"]
+    );
+    let json = own.to_json();
+    assert_eq!(json["samples_missed"], 0);
+    assert!(json["static_optimum"]["gross_j_per_kg_m"].as_f64().unwrap() > 0.0);
+    if let Some(other) = generated::find("kudo1seg") {
+        let e = format!("{:#}", analyse(&rec, other).unwrap_err());
+        assert!(e.contains("kudo1seg") && e.contains("kudo2seg"), "{e}");
+    }
+}
+
+/// `nmsim static-opt` refuses an unknown model by name before simulating.
+#[test]
+fn static_opt_refuses_an_unknown_model() {
+    let dir = scratch("static-opt");
+    let out = dir.join("out");
+    let message = failure(&nmsim(&[
+        "static-opt",
+        "--model",
+        "kudo9seg",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(message.contains("kudo9seg"), "{message}");
+    assert!(!out.exists(), "nothing written");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -11,5 +11,6 @@ pub mod probe_sigma;
 pub mod segments;
 pub mod simulate;
 pub mod stand;
+pub mod static_opt;
 pub mod torque_angle;
 pub mod walk;

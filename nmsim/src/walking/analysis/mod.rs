@@ -18,6 +18,7 @@ pub mod joint_angles;
 pub mod muscle_energy;
 pub mod plot;
 pub mod posture_error;
+pub mod static_optimum;
 pub mod stick_figure;
 pub mod trunk_joints;
 pub mod trunk_muscles;
