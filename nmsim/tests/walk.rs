@@ -773,6 +773,14 @@ fn static_optimum_meets_the_walks_joint_moments_with_less_activation() {
     );
     assert!(own.largest_miss_nm < 1e-6, "{}", own.largest_miss_nm);
     assert!(own.rigid_tendon.is_empty(), "{:?}", own.rigid_tendon);
+    // The force model (force proportional to activation at the walk's fibre states) with the
+    // walk's own activations reproduces the walk's joint moments closely.
+    assert!(
+        own.walk_moment_error_rms_nm < 0.15 * own.joint_moment_rms_nm,
+        "{} N·m RMS against moments of {} N·m RMS",
+        own.walk_moment_error_rms_nm,
+        own.joint_moment_rms_nm
+    );
     assert!(own
         .activations
         .iter()

@@ -97,6 +97,11 @@ pub fn run(args: &StaticOptArgs, out: &mut dyn Write) -> anyhow::Result<()> {
                 format!("; on rigid tendons: {}", so.rigid_tendon.join(", "))
             }
         )?;
+        writeln!(
+            out,
+            "  the force model with the walk's own activations: joint moments off by {:.1} N·m RMS (the joint moments' RMS {:.1} N·m)",
+            so.walk_moment_error_rms_nm, so.joint_moment_rms_nm
+        )?;
         for (label, c) in [
             ("the walk's activations", &so.walk),
             ("static optimum", &so.optimum),

@@ -63,6 +63,13 @@ pub struct StaticOptimum {
     pub samples_missed: usize,
     /// The largest miss of any joint at any sample (N·m).
     pub largest_miss_nm: f64,
+    /// How well the force model reproduces the walk: RMS over samples and joints of the
+    /// moments of the walk's own activations in it minus the walk's joint moments (N·m), and
+    /// the RMS of those joint moments. On the walk's own model the difference is the model's
+    /// linearisation (force proportional to activation at the walk's fibre state, the
+    /// force-velocity curve of full activation).
+    pub walk_moment_error_rms_nm: f64,
+    pub joint_moment_rms_nm: f64,
     pub walk: Cost,
     pub optimum: Cost,
     /// Per muscle: the walk's and the optimum's energy (J/(kg·m)).
@@ -148,12 +155,15 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
         rigid_tendon: Vec::new(),
         samples_missed: 0,
         largest_miss_nm: 0.0,
+        walk_moment_error_rms_nm: 0.0,
+        joint_moment_rms_nm: 0.0,
         walk: Cost::default(),
         optimum: Cost::default(),
         per_muscle: Vec::new(),
         window_end_s: t_end,
         distance_m: distance,
     };
+    let (mut err_sq, mut tau_sq, mut count) = (0.0, 0.0, 0usize);
     // Per sample: the fibres, the optimum and both sets' powers, in sample order (the
     // trapezoid asks for each sample once, in order).
     let mut rate = |k: usize, rates: &mut [f64]| {
@@ -210,6 +220,13 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
             out.samples_missed += 1;
         }
         let walk_a = &x[2 * n..2 * n + m];
+        for (r, &j) in joints.iter().enumerate() {
+            let tau: f64 = (0..m).map(|i| rec.tensions[k][i] * arms_walk[i * n + j]).sum();
+            let linear: f64 = (0..m).map(|i| c[r * m + i] * walk_a[i]).sum::<f64>() - d[r];
+            err_sq += linear * linear;
+            tau_sq += tau * tau;
+            count += 1;
+        }
         let (walk_p, rest) = rates.split_at_mut(m);
         let (opt_p, rest) = rest.split_at_mut(m);
         powers(&params, &energy, &fibres, walk_a, walk_p);
@@ -240,6 +257,8 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
     };
     let mut joules = vec![0.0; 2 * m + 4];
     window_trapezoid(times, k_end, t_end, &mut rate, &mut joules);
+    out.walk_moment_error_rms_nm = (err_sq / count.max(1) as f64).sqrt();
+    out.joint_moment_rms_nm = (tau_sq / count.max(1) as f64).sqrt();
     let body_mass = rec.trajectory.body_mass;
     let per_metre = |j: f64| energy_per_metre(j, body_mass, distance).unwrap_or(f64::NAN);
     let basal = per_metre(rec.terms.energy.basal);
@@ -291,6 +310,8 @@ impl StaticOptimum {
             "samples_missed": self.samples_missed,
             "met_tolerance_nm": MET_TOLERANCE_NM,
             "largest_miss_nm": self.largest_miss_nm,
+            "walk_moment_error_rms_nm": self.walk_moment_error_rms_nm,
+            "joint_moment_rms_nm": self.joint_moment_rms_nm,
             "rigid_tendon_muscles": self.rigid_tendon,
             "window_end_s": self.window_end_s,
             "distance_m": self.distance_m,
