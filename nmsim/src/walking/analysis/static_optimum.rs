@@ -221,7 +221,9 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
         }
         let walk_a = &x[2 * n..2 * n + m];
         for (r, &j) in joints.iter().enumerate() {
-            let tau: f64 = (0..m).map(|i| rec.tensions[k][i] * arms_walk[i * n + j]).sum();
+            let tau: f64 = (0..m)
+                .map(|i| rec.tensions[k][i] * arms_walk[i * n + j])
+                .sum();
             let linear: f64 = (0..m).map(|i| c[r * m + i] * walk_a[i]).sum::<f64>() - d[r];
             err_sq += linear * linear;
             tau_sq += tau * tau;
