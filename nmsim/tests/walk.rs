@@ -460,7 +460,7 @@ fn walk_with_an_emg_source_draws_the_timing_figure() {
     if !available() {
         return;
     }
-    use nmsim::commands::walk::{run_with, WalkArgs};
+    use nmsim::commands::walk::{run_with, WalkArgs, WalkSource};
     use nmsim::walking::analysis::emg::{EmgSource, MeasuredEmg};
     struct Flat;
     impl EmgSource for Flat {
@@ -476,10 +476,12 @@ fn walk_with_an_emg_source_draws_the_timing_figure() {
     let dir = scratch("emg-source");
     let args = WalkArgs {
         out: dir.join("out"),
-        stim: Some(example_stim()),
-        config: Some(run_config(&dir, "0.1")),
-        data: Some(data()),
-        models_dir: None,
+        source: WalkSource {
+            stim: Some(example_stim()),
+            config: Some(run_config(&dir, "0.1")),
+            data: Some(data()),
+            models_dir: None,
+        },
         write_trial_bundle: None,
     };
     let mut text = Vec::new();

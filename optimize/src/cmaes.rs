@@ -48,9 +48,9 @@ pub struct CmaesSettings {
     /// Lower bound on every coordinate's standard deviation `σ·√C_ii` (normalised units, a
     /// fraction of each range; pycma's `minstd`). 0, the default, is none. Diagonal CMA-ES
     /// raises the variances `C_ii` below it; full CMA-ES raises σ so that `σ·min D`, the
-    /// smallest standard deviation in any direction, is at least `min_std`. A parameter with
-    /// a resolution (a rounded onset time) needs it: below the resolution most samples round
-    /// onto the mean, the ranking sees no differences and the run stalls.
+    /// smallest standard deviation in any direction, is at least `min_std`. It keeps a run
+    /// from collapsing its step size, and also from closing in on a minimum sharper than the
+    /// floor: set it well below the σ at which a run still improves (docs/optimize.md).
     #[serde(default)]
     pub min_std: f64,
 }

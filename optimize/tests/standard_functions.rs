@@ -229,12 +229,9 @@ fn min_std_keeps_every_coordinate_above_it_and_still_descends() {
             }
             best
         };
-        let (without, with) = (outcome(0.0), outcome(0.02));
-        eprintln!(
-            "staircase from 350, diagonal {diagonal}: without min_std {without}, with 0.02 {with}"
-        );
-        // Both reach it here (ties rank arbitrarily, so σ random-walks up until a sample
-        // crosses a step); min_std must not get in the way.
+        let with = outcome(0.02);
+        // Without the floor the run reaches it too (ties rank arbitrarily, so σ random-walks
+        // up until a sample crosses a step); the floor must not get in the way.
         assert_eq!(
             with, 0.0,
             "diagonal {diagonal}: with min_std the run reaches the bottom"

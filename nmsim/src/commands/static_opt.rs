@@ -3,7 +3,7 @@
 //! any variant ([`crate::walking::analysis::static_optimum`]); what the motion costs without
 //! the co-contraction its stimulation buys. Only parsing and formatting here.
 
-use super::walk::{inputs, WalkArgs};
+use super::walk::{inputs, WalkSource};
 use crate::row_file::RowFile;
 use crate::walking::analysis::static_optimum::{analyse, MET_TOLERANCE_NM};
 use crate::walking::simulate_walk;
@@ -18,41 +18,23 @@ pub struct StaticOptArgs {
     /// activations), `.png` (against the walk's) and `static_optimum.json`.
     #[arg(long, default_value = "out/static-opt")]
     pub out: PathBuf,
-    /// Stimulation file instead of the bundled optimised one.
-    #[arg(long)]
-    pub stim: Option<PathBuf>,
-    /// An optimisation run's configuration, as for `nmsim walk`.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
+    #[command(flatten)]
+    pub source: WalkSource,
     /// Models to optimise on (same coordinates and muscles as the walk's; repeatable; default
     /// the walk's own): e.g. `--model kudo2seg_hip` asks what a kudo2seg walk's motion would
     /// cost with the re-pathed hip muscles.
     #[arg(long = "model")]
     pub models: Vec<String>,
-    /// The shared validation data folder (the Gait2392 trial).
-    #[arg(long)]
-    pub data: Option<PathBuf>,
-    /// Directory of the model files.
-    #[arg(long)]
-    pub models_dir: Option<PathBuf>,
 }
 
 pub fn run(args: &StaticOptArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let walk_args = WalkArgs {
-        out: args.out.clone(),
-        stim: args.stim.clone(),
-        config: args.config.clone(),
-        data: args.data.clone(),
-        models_dir: args.models_dir.clone(),
-        write_trial_bundle: None,
-    };
     // The models first, so that a wrong name fails before the simulation.
     let variants = args
         .models
         .iter()
         .map(|name| crate::models::system(name).map_err(anyhow::Error::from))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let rec = simulate_walk(&inputs(&walk_args)?)?;
+    let rec = simulate_walk(&inputs(&args.source)?)?;
     let systems = if variants.is_empty() {
         vec![rec.sys]
     } else {

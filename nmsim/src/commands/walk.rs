@@ -18,6 +18,18 @@ pub struct WalkArgs {
     /// Output directory (created if missing).
     #[arg(long, default_value = "out/walk")]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub source: WalkSource,
+    /// Instead of walking: write what the walk takes from the Gait2392 trial (initial state,
+    /// target, reference cycle) to this file, the trial bundle a walk falls back on where
+    /// the shared data folder is missing (`optimizations/trial-gait2392-MODEL.json`).
+    #[arg(long)]
+    pub write_trial_bundle: Option<PathBuf>,
+}
+
+/// Which walk to simulate: the flags `nmsim walk` and `nmsim static-opt` share.
+#[derive(Debug, Clone, clap::Args)]
+pub struct WalkSource {
     /// Stimulation file instead of the bundled optimised one.
     #[arg(long)]
     pub stim: Option<PathBuf>,
@@ -32,15 +44,10 @@ pub struct WalkArgs {
     /// Directory of the model files.
     #[arg(long)]
     pub models_dir: Option<PathBuf>,
-    /// Instead of walking: write what the walk takes from the Gait2392 trial (initial state,
-    /// target, reference cycle) to this file, the trial bundle a walk falls back on where
-    /// the shared data folder is missing (`optimizations/trial-gait2392-MODEL.json`).
-    #[arg(long)]
-    pub write_trial_bundle: Option<PathBuf>,
 }
 
 /// The walk's inputs from the flags.
-pub fn inputs(args: &WalkArgs) -> anyhow::Result<WalkInputs> {
+pub fn inputs(args: &WalkSource) -> anyhow::Result<WalkInputs> {
     let (stimulation, config_path) = match &args.stim {
         Some(stim) => (stim.clone(), args.config.clone()),
         None => {
@@ -83,7 +90,7 @@ pub fn run_with(
     out: &mut dyn Write,
     emg: Option<&dyn EmgSource>,
 ) -> anyhow::Result<()> {
-    let inputs = inputs(args)?;
+    let inputs = inputs(&args.source)?;
     if let Some(path) = &args.write_trial_bundle {
         let folder = inputs
             .config

@@ -97,8 +97,16 @@ fn fibre(p: &MuscleParams, l_ce: f64, v_ce: f64) -> Fibre {
     }
 }
 
-/// Muscle power (W) at activation `a` (stimulation `a`), per muscle, on `fibres`.
-fn powers(params: &[MuscleParams], e: &EnergyParams, fibres: &[Fibre], a: &[f64], out: &mut [f64]) {
+/// Muscle power (W) at activation `a` (stimulation `a`) on `fibres`: per muscle into `out`,
+/// and the activation-maintenance heat summed over the muscles as the return value.
+fn powers(
+    params: &[MuscleParams],
+    e: &EnergyParams,
+    fibres: &[Fibre],
+    a: &[f64],
+    out: &mut [f64],
+) -> f64 {
+    let mut activation_maintenance = 0.0;
     for (((p, f), &a), o) in params.iter().zip(fibres).zip(a).zip(out.iter_mut()) {
         let c = Contraction {
             v_ce: f.v_ce,
@@ -107,8 +115,11 @@ fn powers(params: &[MuscleParams], e: &EnergyParams, fibres: &[Fibre], a: &[f64]
             pee_force: f.passive / p.pennation.cos(),
             f_isom: isometric_force_factor(p, f.l_ce),
         };
-        *o = muscle_power(p, e, a, a, f.l_ce, &c).total();
+        let w = muscle_power(p, e, a, a, f.l_ce, &c);
+        activation_maintenance += w.activation_maintenance;
+        *o = w.total();
     }
+    activation_maintenance
 }
 
 /// Static optimisation of `sys` (the walk's model or one with the same coordinates and
@@ -140,6 +151,8 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
     let energy = EnergyParams::default();
     let joints: Vec<usize> = (6..n).collect();
     let rows = joints.len();
+    // A variant needs its own paths and arms beside the walk's; the walk's own model does not.
+    let variant = sys.name() != walk_sys.name();
     let segments = sys.muscle_segments().max(walk_sys.muscle_segments());
     let (mut arms_walk, mut arms) = (vec![0.0; m * n], vec![0.0; m * n]);
     let (mut len, mut spd) = (vec![0.0; m], vec![0.0; m]);
@@ -170,14 +183,6 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
         let x = &rec.states[k];
         let (q, u) = (&x[..n], &x[n..2 * n]);
         walk_sys.moment_arms(q, &mut arms_walk);
-        sys.moment_arms(q, &mut arms);
-        sys.muscle_paths(
-            q,
-            u,
-            &mut len,
-            &mut spd,
-            &mut lines[..sys.muscle_segments()],
-        );
         walk_sys.muscle_paths(
             q,
             u,
@@ -185,6 +190,20 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
             &mut spd_walk,
             &mut lines[..walk_sys.muscle_segments()],
         );
+        if variant {
+            sys.moment_arms(q, &mut arms);
+            sys.muscle_paths(
+                q,
+                u,
+                &mut len,
+                &mut spd,
+                &mut lines[..sys.muscle_segments()],
+            );
+        } else {
+            arms.copy_from_slice(&arms_walk);
+            len.copy_from_slice(&len_walk);
+            spd.copy_from_slice(&spd_walk);
+        }
         let fibres: Vec<Fibre> = (0..m)
             .map(|i| {
                 if same[i] && (len[i] - len_walk[i]).abs() < 1e-9 {
@@ -202,14 +221,17 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
                 }
             })
             .collect();
+        // The walk's joint moments τ; C a = d = τ − the passive forces' moments.
         let mut c = vec![0.0; rows * m];
+        let mut tau = vec![0.0; rows];
         let mut d = vec![0.0; rows];
         for (r, &j) in joints.iter().enumerate() {
             for i in 0..m {
-                d[r] +=
-                    rec.tensions[k][i] * arms_walk[i * n + j] - fibres[i].passive * arms[i * n + j];
+                tau[r] += rec.tensions[k][i] * arms_walk[i * n + j];
+                d[r] -= fibres[i].passive * arms[i * n + j];
                 c[r * m + i] = fibres[i].capacity * arms[i * n + j];
             }
+            d[r] += tau[r];
         }
         let a = bounded_least_norm(&c, &d, rows, A_MIN, 1.0);
         let miss = (0..rows)
@@ -220,10 +242,7 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
             out.samples_missed += 1;
         }
         let walk_a = &x[2 * n..2 * n + m];
-        for (r, &j) in joints.iter().enumerate() {
-            let tau: f64 = (0..m)
-                .map(|i| rec.tensions[k][i] * arms_walk[i * n + j])
-                .sum();
+        for (r, tau) in tau.iter().enumerate() {
             let linear: f64 = (0..m).map(|i| c[r * m + i] * walk_a[i]).sum::<f64>() - d[r];
             err_sq += linear * linear;
             tau_sq += tau * tau;
@@ -231,28 +250,10 @@ pub fn analyse(rec: &WalkRecord, sys: &'static dyn System) -> anyhow::Result<Sta
         }
         let (walk_p, rest) = rates.split_at_mut(m);
         let (opt_p, rest) = rest.split_at_mut(m);
-        powers(&params, &energy, &fibres, walk_a, walk_p);
-        powers(&params, &energy, &fibres, &a, opt_p);
+        rest[2] = powers(&params, &energy, &fibres, walk_a, walk_p);
+        rest[3] = powers(&params, &energy, &fibres, &a, opt_p);
         rest[0] = walk_a.iter().map(|v| v * v).sum();
         rest[1] = a.iter().map(|v| v * v).sum();
-        // Activation-maintenance heat alone, both sets.
-        let am = |act: &[f64]| -> f64 {
-            params
-                .iter()
-                .zip(&fibres)
-                .zip(act)
-                .map(|((p, f), &a)| {
-                    let c = Contraction {
-                        v_ce: 0.0,
-                        f_isom: isometric_force_factor(p, f.l_ce),
-                        ..Contraction::default()
-                    };
-                    muscle_power(p, &energy, a, a, f.l_ce, &c).activation_maintenance
-                })
-                .sum()
-        };
-        rest[2] = am(walk_a);
-        rest[3] = am(&a);
         out.times.push(times[k]);
         out.activations.push(a);
         out.walk_activations.push(walk_a.to_vec());
