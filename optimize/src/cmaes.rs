@@ -53,6 +53,12 @@ pub struct CmaesSettings {
     /// floor: set it well below the σ at which a run still improves (docs/optimize.md).
     #[serde(default)]
     pub min_std: f64,
+    /// Evaluate the start point first, as a batch of one that does not move the
+    /// distribution, so that the run's best is never worse than its start (a restart from an
+    /// earlier run's best then reports honest progress from its first generation). Off by
+    /// default, which keeps the runs made before it reproducible.
+    #[serde(default)]
+    pub score_start: bool,
 }
 
 fn default_tol_x() -> f64 {
@@ -75,6 +81,7 @@ impl Default for CmaesSettings {
             stagnation_generations: default_stagnation(),
             diagonal: false,
             min_std: 0.0,
+            score_start: false,
         }
     }
 }
@@ -161,6 +168,9 @@ pub struct Cmaes {
     /// Generation at which the best value last improved by more than `tol_fun`.
     improved_at: u64,
     stop: Option<String>,
+    /// The start point is the next batch (`CmaesSettings::score_start`, until it is told).
+    #[serde(default)]
+    start_pending: bool,
 }
 
 impl Cmaes {
@@ -218,6 +228,7 @@ impl Cmaes {
         for i in 0..n {
             identity[i * n + i] = 1.0;
         }
+        let score_start = settings.score_start;
         Ok(Cmaes {
             strategy: Strategy::new(n, lambda, settings.diagonal),
             n,
@@ -237,6 +248,7 @@ impl Cmaes {
             pending_y: Vec::new(),
             best_x: x0.to_vec(),
             best_value: None,
+            start_pending: score_start,
             improved_at: 0,
             stop: None,
         })
@@ -375,6 +387,9 @@ impl Optimizer for Cmaes {
     }
 
     fn ask(&mut self) -> Vec<Vec<f64>> {
+        if self.start_pending {
+            return vec![self.best_x.clone()];
+        }
         if self.pending_x.is_empty() {
             self.sample();
         }
@@ -385,6 +400,19 @@ impl Optimizer for Cmaes {
     }
 
     fn tell(&mut self, values: &[f64]) {
+        if self.start_pending {
+            assert_eq!(
+                values.len(),
+                1,
+                "CMA-ES: tell() after the start point needs its one value"
+            );
+            self.evaluations += 1;
+            self.start_pending = false;
+            if values[0].is_finite() {
+                self.best_value = Some(values[0]);
+            }
+            return;
+        }
         assert_eq!(
             values.len(),
             self.pending_x.len(),

@@ -12,6 +12,9 @@
 //!   arXiv:1604.00772, 2016), with bounds by a reflection transform.
 //! - [`bremermann`]: Bremermann's (1970) random-direction line search with a quartic fit, the
 //!   optimiser of the thesis (and of Anderson 1999, Nagano 2001).
+//! - [`compass`]: compass search with one step per coordinate and combined moves (Kolda,
+//!   Lewis and Torczon 2003), a deterministic local search for rugged objectives where moving
+//!   all parameters at once costs more than moving one.
 //! - [`driver`]: the generation loop with a checkpoint after every generation, a history
 //!   file of whole rows and resume, so a run killed at any moment continues where it stopped
 //!   and reproduces the uninterrupted run bit for bit.
@@ -23,6 +26,7 @@
 
 pub mod bremermann;
 pub mod cmaes;
+pub mod compass;
 pub mod driver;
 pub mod evaluate;
 pub mod functions;
@@ -32,6 +36,7 @@ pub mod rng;
 
 pub use bremermann::{Bremermann, BremermannSettings};
 pub use cmaes::{Cmaes, CmaesSettings};
+pub use compass::{Compass, CompassSettings};
 pub use driver::{
     read_checkpoint, resume, run, BestCandidate, Checkpoint, GenerationReport, RunError,
     RunSettings, RunSummary,
@@ -44,7 +49,7 @@ pub use evaluate::{BatchEvaluator, Bounds, Evaluation, Problem, RayonEvaluator, 
 /// receives their objective values in the same order. Implementations are plain data that
 /// serialise completely (including the random stream), so a checkpoint restores them exactly.
 pub trait Optimizer: serde::Serialize + serde::de::DeserializeOwned {
-    /// A short name for files and messages (`cmaes`, `bremermann`).
+    /// A short name for files and messages (`cmaes`, `bremermann`, `compass`).
     fn name(&self) -> &'static str;
     /// The candidates of the next batch. Calling `ask` twice without `tell` returns the same
     /// batch.
@@ -56,7 +61,8 @@ pub trait Optimizer: serde::Serialize + serde::de::DeserializeOwned {
     fn best(&self) -> Option<(&[f64], f64)>;
     /// Why the optimiser stops on its own, if it does (`None` while it goes on).
     fn stop_reason(&self) -> Option<String>;
-    /// Completed iterations (generations for CMA-ES, line searches for Bremermann).
+    /// Completed iterations (generations for CMA-ES, line searches for Bremermann, polls for
+    /// the compass search).
     fn iteration(&self) -> u64;
 }
 

@@ -6,8 +6,9 @@ use std::path::Path;
 
 use optimize::functions::{rastrigin, TestProblem};
 use optimize::{
-    resume, run, Bounds, Bremermann, BremermannSettings, Cmaes, CmaesSettings, Evaluation,
-    Optimizer, Problem, RayonEvaluator, RunError, RunSettings, SerialEvaluator,
+    resume, run, Bounds, Bremermann, BremermannSettings, Cmaes, CmaesSettings, Compass,
+    CompassSettings, Evaluation, Optimizer, Problem, RayonEvaluator, RunError, RunSettings,
+    SerialEvaluator,
 };
 
 /// A problem with terms, slow enough that threads interleave.
@@ -157,6 +158,48 @@ fn a_bremermann_run_resumed_mid_iteration_equals_the_uninterrupted_run() {
     run(make(), vec![], &e, dir.path(), &part, &mut |_| {}).unwrap();
     resume::<Bremermann, _>(&e, dir.path(), &all, &mut |_| {}).unwrap();
     assert_eq!(files(dir.path()), files(whole.path()));
+}
+
+#[test]
+fn a_compass_run_resumed_between_its_poll_and_combine_batches_equals_the_uninterrupted_run() {
+    let p = TestProblem {
+        function: rastrigin,
+        bounds: Bounds::uniform(5, -5.12, 5.12).unwrap(),
+    };
+    let make = || {
+        let s = CompassSettings {
+            step: 0.02,
+            ..Default::default()
+        };
+        Compass::new(s, p.bounds().clone(), &[2.0, -1.3, 0.4, 3.1, -2.2]).unwrap()
+    };
+    let whole = tempfile::tempdir().unwrap();
+    let all = RunSettings {
+        max_iterations: Some(12),
+        skip_fsync: true,
+        ..Default::default()
+    };
+    // Two threads for the whole run, one for the pieces: the search draws no random numbers
+    // and sees whole batches, so neither changes it.
+    let e2 = RayonEvaluator::new(&p, 2).unwrap();
+    run(make(), vec![], &e2, whole.path(), &all, &mut |_| {}).unwrap();
+    let e = SerialEvaluator(&p);
+    // 1 + 10 evaluations: the start and the first poll, before its combine batch.
+    for stop_after in [1u64, 11, 40] {
+        let dir = tempfile::tempdir().unwrap();
+        let part = RunSettings {
+            max_evaluations: Some(stop_after),
+            skip_fsync: true,
+            ..Default::default()
+        };
+        run(make(), vec![], &e, dir.path(), &part, &mut |_| {}).unwrap();
+        resume::<Compass, _>(&e, dir.path(), &all, &mut |_| {}).unwrap();
+        assert_eq!(
+            files(dir.path()),
+            files(whole.path()),
+            "resumed after {stop_after}"
+        );
+    }
 }
 
 #[test]

@@ -2,8 +2,8 @@
 
 use optimize::functions::{ellipsoid, rastrigin, rosenbrock, sphere, TestProblem};
 use optimize::{
-    run, Bounds, Bremermann, BremermannSettings, Cmaes, CmaesSettings, Optimizer, Problem,
-    RunSettings, SerialEvaluator,
+    run, Bounds, Bremermann, BremermannSettings, Cmaes, CmaesSettings, Compass, CompassSettings,
+    Optimizer, Problem, RunSettings, SerialEvaluator,
 };
 
 fn minimise<O: Optimizer>(opt: O, p: &TestProblem, max_evals: u64) -> (Vec<f64>, f64, u64) {
@@ -185,6 +185,90 @@ fn bremermann_improves_rosenbrock() {
     .unwrap();
     let (_, v, _) = minimise(o, &p, 30_000);
     let start = rosenbrock(&[-1.0; 4]);
+    assert!(v < 1e-2 * start, "rosenbrock: {start} -> {v}");
+}
+
+#[test]
+fn cmaes_score_start_evaluates_the_start_first_and_then_samples_as_without_it() {
+    let b = Bounds::uniform(6, -5.0, 5.0).unwrap();
+    let x0 = [1.0, -2.0, 0.5, 3.0, -1.0, 2.0];
+    let with = CmaesSettings {
+        sigma0: 0.2,
+        score_start: true,
+        ..Default::default()
+    };
+    let without = CmaesSettings {
+        score_start: false,
+        ..with.clone()
+    };
+    let mut a = Cmaes::new(with, b.clone(), &x0, 3).unwrap();
+    let mut c = Cmaes::new(without, b, &x0, 3).unwrap();
+    let start = a.ask();
+    assert_eq!(start, vec![x0.to_vec()]);
+    assert_eq!(a.ask(), start, "asking twice gives the same batch");
+    a.tell(&[sphere(&x0)]);
+    assert_eq!(a.best().unwrap(), (&x0[..], sphere(&x0)));
+    assert_eq!(a.iteration(), 0);
+    for _ in 0..20 {
+        let batch = a.ask();
+        assert_eq!(
+            batch,
+            c.ask(),
+            "the same samples as a run without the start batch"
+        );
+        let values: Vec<f64> = batch.iter().map(|x| sphere(x)).collect();
+        a.tell(&values);
+        c.tell(&values);
+        assert!(a.best().unwrap().1 <= sphere(&x0));
+    }
+    assert_eq!(a.iteration(), c.iteration());
+}
+
+#[test]
+fn compass_search_finds_the_sphere_and_ellipsoid_minima_to_its_smallest_step() {
+    // The ellipsoid's axes differ by 10⁶ in curvature; per-coordinate steps need no scaling.
+    for f in [sphere as fn(&[f64]) -> f64, ellipsoid] {
+        let p = TestProblem {
+            function: f,
+            bounds: Bounds::uniform(8, -5.0, 5.0).unwrap(),
+        };
+        let s = CompassSettings {
+            step: 0.05,
+            min_step: 1e-7,
+            max_step: 0.2,
+            stagnation_iterations: 100,
+        };
+        let o = Compass::new(
+            s,
+            p.bounds().clone(),
+            &[2.0, -1.0, 3.0, 0.5, -4.0, 1.5, -2.5, 4.5],
+        )
+        .unwrap();
+        let (x, v, evals) = minimise(o, &p, 100_000);
+        assert!(v < 1e-8, "best {v} after {evals} evaluations");
+        assert!(x.iter().all(|xi| xi.abs() < 1e-4), "{x:?}");
+        // Separable: the combined moves walk all coordinates together, so far fewer
+        // evaluations than coordinate-by-coordinate descent.
+        assert!(evals < 10_000, "{evals} evaluations");
+    }
+}
+
+#[test]
+fn compass_search_improves_rosenbrock() {
+    let p = TestProblem {
+        function: rosenbrock,
+        bounds: Bounds::uniform(4, -5.0, 5.0).unwrap(),
+    };
+    let s = CompassSettings {
+        step: 0.05,
+        min_step: 1e-8,
+        max_step: 0.2,
+        stagnation_iterations: 100,
+    };
+    let o = Compass::new(s, p.bounds().clone(), &[-1.0; 4]).unwrap();
+    let (_, v, _) = minimise(o, &p, 30_000);
+    let start = rosenbrock(&[-1.0; 4]);
+    // A coordinate search crawls along the curved valley, but it descends.
     assert!(v < 1e-2 * start, "rosenbrock: {start} -> {v}");
 }
 

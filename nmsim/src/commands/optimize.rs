@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use optimize::driver::{write_atomically, GenerationReport, RunSettings};
-use optimize::{BatchEvaluator, Bremermann, Cmaes, Optimizer, Problem, RayonEvaluator};
+use optimize::{BatchEvaluator, Bremermann, Cmaes, Compass, Optimizer, Problem, RayonEvaluator};
 
 use crate::walking::config::{read_config, OptimizerConfig, RunConfig, StartGuess};
 use crate::walking::convergence_plot;
@@ -231,6 +231,7 @@ fn run_on(
         match &config.optimizer {
             OptimizerConfig::Cmaes(_) => "CMA-ES",
             OptimizerConfig::Bremermann(_) => "Bremermann",
+            OptimizerConfig::Compass(_) => "compass search",
         },
         config.seed,
         problem.sources[0],
@@ -268,6 +269,20 @@ fn run_on(
             let make = |x0: &[f64]| {
                 Bremermann::new(s.clone(), bounds.clone(), x0, config.seed)
                     .map_err(anyhow::Error::msg)
+            };
+            drive(
+                x0.as_deref().map(make).transpose()?,
+                &*evaluator,
+                &problem,
+                &config,
+                &dir,
+                &settings,
+                args.no_progress,
+            )?
+        }
+        OptimizerConfig::Compass(s) => {
+            let make = |x0: &[f64]| {
+                Compass::new(s.clone(), bounds.clone(), x0).map_err(anyhow::Error::msg)
             };
             drive(
                 x0.as_deref().map(make).transpose()?,

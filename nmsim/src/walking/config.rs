@@ -72,6 +72,7 @@ pub struct RunConfig {
 pub enum OptimizerConfig {
     Cmaes(optimize::CmaesSettings),
     Bremermann(optimize::BremermannSettings),
+    Compass(optimize::CompassSettings),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -148,6 +149,12 @@ struct RawOptimizer {
     step: Option<Spanned<f64>>,
     #[serde(default)]
     max_lambda: Option<Spanned<f64>>,
+    #[serde(default)]
+    score_start: Option<Spanned<bool>>,
+    #[serde(default)]
+    min_step: Option<Spanned<f64>>,
+    #[serde(default)]
+    max_step: Option<Spanned<f64>>,
     #[serde(default)]
     stagnation_iterations: Option<Spanned<i64>>,
     #[serde(default)]
@@ -483,69 +490,131 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
     };
 
     let o = &raw.optimizer;
-    let method = c.choice("optimizer.method", &o.method, &["cmaes", "bremermann"])?;
-    let optimizer = if method == "cmaes" {
-        for (key, v) in [("step", &o.step), ("max_lambda", &o.max_lambda)] {
-            c.not_for(
-                &format!("optimizer.{key}"),
-                v.as_ref().map(|v| v.span()),
-                "to method = \"cmaes\" (it is Bremermann's)",
-            )?;
-        }
-        let mut s = optimize::CmaesSettings::default();
-        if let Some(v) = &o.sigma0 {
-            s.sigma0 = c.positive("optimizer.sigma0", v)?;
-        }
-        if let Some(v) = &o.population {
-            s.population = c.count("optimizer.population", v, 0)? as usize;
-            if s.population == 1 {
-                return Err(c.at(
-                    v.span(),
-                    "`optimizer.population` is 1; expected 0 (the default λ) or at least 2".into(),
-                ));
-            }
-        }
-        if let Some(v) = &o.stagnation_iterations {
-            s.stagnation_generations = c.count("optimizer.stagnation_iterations", v, 1)?;
-        }
-        if let Some(v) = &o.diagonal {
-            s.diagonal = *v.get_ref();
-        }
-        if let Some(v) = &o.min_std {
-            let x = *v.get_ref();
-            if !(x.is_finite() && (0.0..1.0).contains(&x)) {
-                return Err(c.at(
-                    v.span(),
-                    format!("`optimizer.min_std` is {x}; expected a fraction of each range, at least 0 and below 1"),
-                ));
-            }
-            s.min_std = x;
-        }
-        OptimizerConfig::Cmaes(s)
-    } else {
-        for (key, v) in [
-            ("sigma0", o.sigma0.as_ref().map(|v| v.span())),
-            ("population", o.population.as_ref().map(|v| v.span())),
-            ("diagonal", o.diagonal.as_ref().map(|v| v.span())),
-            ("min_std", o.min_std.as_ref().map(|v| v.span())),
-        ] {
+    let method = c.choice(
+        "optimizer.method",
+        &o.method,
+        &["cmaes", "bremermann", "compass"],
+    )?;
+    // Which keys belong to which method; any other method's key is refused by name.
+    let span = |v: &Option<Spanned<f64>>| v.as_ref().map(|v| v.span());
+    type Key<'k> = (&'k str, Option<std::ops::Range<usize>>, &'k [&'k str]);
+    let keys: [Key; 9] = [
+        ("sigma0", span(&o.sigma0), &["cmaes"]),
+        (
+            "population",
+            o.population.as_ref().map(|v| v.span()),
+            &["cmaes"],
+        ),
+        (
+            "diagonal",
+            o.diagonal.as_ref().map(|v| v.span()),
+            &["cmaes"],
+        ),
+        ("min_std", span(&o.min_std), &["cmaes"]),
+        (
+            "score_start",
+            o.score_start.as_ref().map(|v| v.span()),
+            &["cmaes"],
+        ),
+        ("step", span(&o.step), &["bremermann", "compass"]),
+        ("max_lambda", span(&o.max_lambda), &["bremermann"]),
+        ("min_step", span(&o.min_step), &["compass"]),
+        ("max_step", span(&o.max_step), &["compass"]),
+    ];
+    for (key, v, methods) in keys {
+        if !methods.contains(&method) {
+            let owners = methods
+                .iter()
+                .map(|m| format!("\"{m}\""))
+                .collect::<Vec<_>>()
+                .join(" and ");
             c.not_for(
                 &format!("optimizer.{key}"),
                 v,
-                "to method = \"bremermann\" (it is CMA-ES's)",
+                &format!("to method = \"{method}\" (it is for method = {owners})"),
             )?;
         }
-        let mut s = optimize::BremermannSettings::default();
-        if let Some(v) = &o.step {
-            s.step = c.positive("optimizer.step", v)?;
+    }
+    let optimizer = match method {
+        "cmaes" => {
+            let mut s = optimize::CmaesSettings::default();
+            if let Some(v) = &o.sigma0 {
+                s.sigma0 = c.positive("optimizer.sigma0", v)?;
+            }
+            if let Some(v) = &o.population {
+                s.population = c.count("optimizer.population", v, 0)? as usize;
+                if s.population == 1 {
+                    return Err(c.at(
+                        v.span(),
+                        "`optimizer.population` is 1; expected 0 (the default λ) or at least 2"
+                            .into(),
+                    ));
+                }
+            }
+            if let Some(v) = &o.stagnation_iterations {
+                s.stagnation_generations = c.count("optimizer.stagnation_iterations", v, 1)?;
+            }
+            if let Some(v) = &o.diagonal {
+                s.diagonal = *v.get_ref();
+            }
+            if let Some(v) = &o.score_start {
+                s.score_start = *v.get_ref();
+            }
+            if let Some(v) = &o.min_std {
+                let x = *v.get_ref();
+                if !(x.is_finite() && (0.0..1.0).contains(&x)) {
+                    return Err(c.at(
+                        v.span(),
+                        format!("`optimizer.min_std` is {x}; expected a fraction of each range, at least 0 and below 1"),
+                    ));
+                }
+                s.min_std = x;
+            }
+            OptimizerConfig::Cmaes(s)
         }
-        if let Some(v) = &o.max_lambda {
-            s.max_lambda = c.positive("optimizer.max_lambda", v)?;
+        "bremermann" => {
+            let mut s = optimize::BremermannSettings::default();
+            if let Some(v) = &o.step {
+                s.step = c.positive("optimizer.step", v)?;
+            }
+            if let Some(v) = &o.max_lambda {
+                s.max_lambda = c.positive("optimizer.max_lambda", v)?;
+            }
+            if let Some(v) = &o.stagnation_iterations {
+                s.stagnation_iterations = c.count("optimizer.stagnation_iterations", v, 1)?;
+            }
+            OptimizerConfig::Bremermann(s)
         }
-        if let Some(v) = &o.stagnation_iterations {
-            s.stagnation_iterations = c.count("optimizer.stagnation_iterations", v, 1)?;
+        _ => {
+            let mut s = optimize::CompassSettings::default();
+            if let Some(v) = &o.step {
+                s.step = c.positive("optimizer.step", v)?;
+            }
+            if let Some(v) = &o.min_step {
+                s.min_step = c.positive("optimizer.min_step", v)?;
+            }
+            if let Some(v) = &o.max_step {
+                s.max_step = c.positive("optimizer.max_step", v)?;
+            }
+            if !(s.min_step <= s.step && s.step <= s.max_step) {
+                let v = o
+                    .step
+                    .as_ref()
+                    .or(o.min_step.as_ref())
+                    .or(o.max_step.as_ref());
+                return Err(c.at(
+                    v.map(|v| v.span()).unwrap_or_else(|| o.method.span()),
+                    format!(
+                        "the compass steps are min_step {} ≤ step {} ≤ max_step {}; expected them in that order",
+                        s.min_step, s.step, s.max_step
+                    ),
+                ));
+            }
+            if let Some(v) = &o.stagnation_iterations {
+                s.stagnation_iterations = c.count("optimizer.stagnation_iterations", v, 1)?;
+            }
+            OptimizerConfig::Compass(s)
         }
-        OptimizerConfig::Bremermann(s)
     };
     let max_evaluations = o
         .max_evaluations
@@ -870,7 +939,7 @@ jacobian_reuse = 4",
         );
         assert_eq!(
             err(&GOOD.replace("method = \"cmaes\"", "method = \"nelder-mead\"")),
-            "/tmp/runs/config.toml:11:10: `optimizer.method` is \"nelder-mead\"; expected one of \"cmaes\", \"bremermann\""
+            "/tmp/runs/config.toml:11:10: `optimizer.method` is \"nelder-mead\"; expected one of \"cmaes\", \"bremermann\", \"compass\""
         );
         let unknown = err(&GOOD.replace("nodes = 6", "nodes = 6\nknots = 3"));
         assert!(
@@ -1005,5 +1074,49 @@ jacobian_reuse = 4",
         assert_eq!((b.step, b.stagnation_iterations), (0.05, 500));
         assert!(err(&text.replace("step = 0.05", "sigma0 = 0.05"))
             .contains("`optimizer.sigma0` does not apply to method = \"bremermann\""));
+    }
+
+    #[test]
+    fn compass_settings() {
+        let text = GOOD.replace(
+            "method = \"cmaes\"\nsigma0 = 0.1",
+            "method = \"compass\"\nstep = 0.003\nmin_step = 0.001\nmax_step = 0.02\nstagnation_iterations = 40",
+        );
+        let c = parse_config(&text, Path::new("/tmp/runs/config.toml")).unwrap();
+        let OptimizerConfig::Compass(o) = &c.optimizer else {
+            panic!("compass");
+        };
+        assert_eq!(
+            (o.step, o.min_step, o.max_step, o.stagnation_iterations),
+            (0.003, 0.001, 0.02, 40)
+        );
+        let e = err(&text.replace("step = 0.003", "sigma0 = 0.003"));
+        assert!(
+            e.contains("`optimizer.sigma0` does not apply to method = \"compass\" (it is for method = \"cmaes\")"),
+            "{e}"
+        );
+        let e = err(&text.replace("max_step = 0.02", "max_lambda = 2.0"));
+        assert!(e.contains("`optimizer.max_lambda` does not apply"), "{e}");
+        let e = err(&text.replace("min_step = 0.001", "min_step = 0.01"));
+        assert!(
+            e.starts_with("/tmp/runs/config.toml:")
+                && e.contains(
+                    "min_step 0.01 ≤ step 0.003 ≤ max_step 0.02; expected them in that order"
+                ),
+            "{e}"
+        );
+        let c = parse_config(
+            &GOOD.replace("sigma0 = 0.1", "sigma0 = 0.1\nscore_start = true"),
+            Path::new("/tmp/runs/config.toml"),
+        )
+        .unwrap();
+        assert!(matches!(&c.optimizer, OptimizerConfig::Cmaes(s) if s.score_start));
+        let e = err(&text.replace("max_step = 0.02", "max_step = 0.02\nscore_start = true"));
+        assert!(e.contains("`optimizer.score_start` does not apply"), "{e}");
+        let e = err(&GOOD.replace("sigma0 = 0.1", "sigma0 = 0.1\nmin_step = 0.001"));
+        assert!(
+            e.contains("`optimizer.min_step` does not apply to method = \"cmaes\" (it is for method = \"compass\")"),
+            "{e}"
+        );
     }
 }
