@@ -99,6 +99,32 @@ impl StimulationProfile {
         }
     }
 
+    /// The profile with its per-profile work done once ([`PreparedProfile`]).
+    pub fn prepared(&self) -> PreparedProfile {
+        // The branches of `stim` that do not depend on `t`, in its order.
+        if !self.period.is_finite() || self.period <= 0.0 {
+            return PreparedProfile::Off;
+        }
+        let amplitude = if self.amplitude.is_nan() {
+            0.0
+        } else {
+            self.amplitude.clamp(0.0, 1.0)
+        };
+        let duration = self.duration();
+        if duration >= self.period {
+            return PreparedProfile::Constant(amplitude);
+        }
+        if self.ramp > 0.0 {
+            return PreparedProfile::Ramped(*self);
+        }
+        PreparedProfile::Pulse {
+            onset: self.onset,
+            period: self.period,
+            duration,
+            amplitude,
+        }
+    }
+
     /// `STIM(t)` in `[0, 1]` at time `t` (s; any real `t`, the profile repeats). Zero for a
     /// non-positive or non-finite period.
     pub fn stim(&self, t: f64) -> f64 {
@@ -130,9 +156,73 @@ impl StimulationProfile {
     }
 }
 
-/// A pulse starting at 0, on for `d`, with smoothstep edges of width `ramp`, at `x ≥ 0`.
+/// A [`StimulationProfile`] with what its evaluation derives from the profile alone (the
+/// clamped amplitude, the time on per cycle, which branch applies) worked out once:
+/// [`PreparedProfile::stim`] returns [`StimulationProfile::stim`]'s values bit for bit at
+/// every finite `t`. A walking simulation asks all 90 muscles at every derivative
+/// evaluation; the profile-by-profile checks were 7 % of its instructions (BENCHMARKS.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PreparedProfile {
+    /// No stimulation (a non-positive or non-finite period).
+    Off,
+    /// On for the whole cycle at this amplitude.
+    Constant(f64),
+    /// The thesis's rectangular pulse (no ramp).
+    Pulse {
+        onset: f64,
+        period: f64,
+        /// Time on per cycle, in `[0, period)`.
+        duration: f64,
+        amplitude: f64,
+    },
+    /// With smooth edges: evaluated by the profile itself.
+    Ramped(StimulationProfile),
+}
+
+impl PreparedProfile {
+    /// `STIM(t)` for a finite `t` (the caller handles non-finite times, where every profile
+    /// gives 0).
+    #[inline]
+    pub fn stim(&self, t: f64) -> f64 {
+        match *self {
+            PreparedProfile::Off => 0.0,
+            PreparedProfile::Constant(a) => a,
+            PreparedProfile::Pulse {
+                onset,
+                period,
+                duration,
+                amplitude,
+            } => {
+                if periodic_remainder(t - onset, period) < duration {
+                    amplitude
+                } else {
+                    0.0
+                }
+            }
+            PreparedProfile::Ramped(p) => p.stim(t),
+        }
+    }
+}
+
+/// A pulse starting at 0, on for `d`, with smoothstep edges of width `ramp > 0`, at `x ≥ 0`.
 fn pulse(x: f64, d: f64, ramp: f64) -> f64 {
-    smoothstep(x / ramp) * (1.0 - smoothstep((x - d) / ramp))
+    edge(x, ramp) * (1.0 - edge(x - d, ramp))
+}
+
+/// `smoothstep(x / ramp)` for `ramp > 0`, bit for bit, without the division on the flat
+/// parts: `x ≤ 0` gives a quotient `≤ 0` and `x ≥ ramp` one `≥ 1` (correctly rounded division
+/// is monotonic and exact at 0 and 1), where smoothstep is 0 and 1. Only a muscle inside one
+/// of its ramps divides; the others (nearly all of them at any instant of a walk) skip the
+/// four divisions a profile's two pulses would cost. NaN takes the division, as before.
+#[inline]
+fn edge(x: f64, ramp: f64) -> f64 {
+    if x <= 0.0 {
+        0.0
+    } else if x >= ramp {
+        1.0
+    } else {
+        smoothstep(x / ramp)
+    }
 }
 
 fn smoothstep(s: f64) -> f64 {
@@ -604,6 +694,119 @@ mod remainder_tests {
         #[test]
         fn any_bits_have_rem_euclids_bits(x in any::<f64>(), p in 1e-300f64..1e300) {
             same(x, p);
+        }
+    }
+}
+
+#[cfg(test)]
+mod edge_tests {
+    use super::{edge, smoothstep};
+    use proptest::prelude::*;
+
+    fn same(x: f64, ramp: f64) {
+        let (a, b) = (edge(x, ramp), smoothstep(x / ramp));
+        assert!(
+            a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+            "x = {x:e}, ramp = {ramp:e}: {a:e} against smoothstep(x / ramp) = {b:e}"
+        );
+    }
+
+    #[test]
+    fn edges_have_the_quotients_bits() {
+        for ramp in [0.02, 0.01, 1.0, 0.56, 3.0e-300, 1.0e300, f64::MAX, 5e-324] {
+            let near = |k: f64| [k * (1.0 - f64::EPSILON), k, k * (1.0 + f64::EPSILON)];
+            let mut xs = vec![0.0, -0.0, 1e-320, -1e-320, f64::MAX, f64::MIN];
+            xs.extend([f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+            xs.extend(near(ramp));
+            xs.extend(near(0.5 * ramp));
+            xs.extend(near(-ramp));
+            xs.extend(near(f64::MIN_POSITIVE));
+            for x in xs {
+                same(x, ramp);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn random_values_have_the_quotients_bits(x in -2.0f64..2.0, ramp in 1e-4f64..1.0) {
+            same(x, ramp);
+            same(x * ramp, ramp);
+            same(ramp * (1.0 - x * 1e-15), ramp);
+        }
+
+        #[test]
+        fn any_bits_have_the_quotients_bits(x in any::<f64>(), ramp in 1e-300f64..1e300) {
+            same(x, ramp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod prepared_tests {
+    use super::StimulationProfile;
+    use proptest::prelude::*;
+
+    fn same(p: StimulationProfile, t: f64) {
+        let (a, b) = (p.prepared().stim(t), p.stim(t));
+        assert!(
+            a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+            "{p:?} at t = {t:e}: prepared {a:e} against {b:e}"
+        );
+    }
+
+    #[test]
+    fn special_profiles_have_the_profiles_bits() {
+        let specials = [
+            0.0,
+            -0.0,
+            1.12,
+            0.56,
+            -0.3,
+            2.5,
+            f64::NAN,
+            f64::INFINITY,
+            -1e-300,
+        ];
+        for onset in specials {
+            for offset in specials {
+                for amplitude in [0.0, 0.5, 1.0, 1.7, -0.2, f64::NAN] {
+                    for period in [1.12, 0.0, -1.0, f64::NAN, f64::INFINITY] {
+                        for ramp in [0.0, 0.02, 1.0, f64::NAN, -0.1] {
+                            let p = StimulationProfile {
+                                onset,
+                                offset,
+                                amplitude,
+                                period,
+                                ramp,
+                            };
+                            for t in [0.0, 0.3, 0.56, 1.119, 1.12, 1.8, -0.4, 1e9] {
+                                same(p, t);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        #[test]
+        fn random_profiles_have_the_profiles_bits(
+            onset in -0.5f64..1.5,
+            offset in -0.5f64..1.5,
+            amplitude in -0.2f64..1.2,
+            period in 0.1f64..2.0,
+            ramp in prop_oneof![Just(0.0), 0.0f64..0.2],
+            t in -1.0f64..4.0,
+        ) {
+            let p = StimulationProfile { onset, offset, amplitude, period, ramp };
+            same(p, t);
+            same(p, onset);
+            same(p, offset);
+            same(p, t.round());
         }
     }
 }

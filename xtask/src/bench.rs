@@ -1470,7 +1470,12 @@ fn splice_block(old: Option<&str>, begin: &str, end: &str, section: &str) -> Str
                 "{}{}{}",
                 &old[..b],
                 section,
-                &old[e + end.len()..].trim_start_matches('\n')
+                // The section ends with its own newline: drop the marker's, keep what follows
+                // (a blank line before the next heading stays).
+                {
+                    let rest = &old[e + end.len()..];
+                    rest.strip_prefix('\n').unwrap_or(rest)
+                }
             )
         }
         _ => format!("{}\n\n{}", old.trim_end(), section),
@@ -1485,7 +1490,10 @@ mod tests {
     fn splice_replaces_only_the_generated_section() {
         let old = format!("# B\n\nprose\n\n{BEGIN}\nold table\n{END}\n\nafter\n");
         let new = splice_block(Some(&old), BEGIN, END, &format!("{BEGIN}\nnew\n{END}\n"));
-        assert_eq!(new, format!("# B\n\nprose\n\n{BEGIN}\nnew\n{END}\nafter\n"));
+        assert_eq!(
+            new,
+            format!("# B\n\nprose\n\n{BEGIN}\nnew\n{END}\n\nafter\n")
+        );
         let fresh = splice_block(None, BEGIN, END, &format!("{BEGIN}\nx\n{END}\n"));
         assert!(fresh.starts_with("# Benchmarks"));
         assert!(fresh.contains("\nx\n"));

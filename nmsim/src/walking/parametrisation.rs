@@ -183,7 +183,7 @@ impl Parametrisation {
                         profiles[l] = Some(p.mirrored());
                     }
                 }
-                TableStimulation::Profiles(ProfileStimulation { profiles })
+                TableStimulation::Profiles(ProfileStimulation::new(profiles))
             }
             Form::PiecewiseLinear { .. } => {
                 let mut profiles = vec![None; self.n_model_muscles];

@@ -1,8 +1,8 @@
 //! Stimulation inputs of a simulation: `STIM(t)` for every muscle.
 
 use crate::stimulation::{
-    NamedPiecewiseLinear, NamedProfile, PiecewiseLinearProfile, StimulationProfile,
-    StimulationTable,
+    NamedPiecewiseLinear, NamedProfile, PiecewiseLinearProfile, PreparedProfile,
+    StimulationProfile, StimulationTable,
 };
 
 /// A source of muscle stimulation: fills `STIM` (one value per muscle, in model order) at time
@@ -42,7 +42,9 @@ impl<F: FnMut(f64, &mut [f64])> Stimulation for FnStimulation<F> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileStimulation {
     /// In model muscle order.
-    pub profiles: Vec<Option<StimulationProfile>>,
+    profiles: Vec<Option<StimulationProfile>>,
+    /// The same, prepared for evaluation ([`StimulationProfile::prepared`]).
+    prepared: Vec<PreparedProfile>,
 }
 
 /// A stimulation table that does not fit the model's muscles.
@@ -115,11 +117,23 @@ pub fn left_counterpart(name: &str) -> Option<String> {
 }
 
 impl ProfileStimulation {
+    /// One profile per muscle, in model muscle order (`None`: no stimulation).
+    pub fn new(profiles: Vec<Option<StimulationProfile>>) -> Self {
+        let prepared = profiles
+            .iter()
+            .map(|p| p.map_or(PreparedProfile::Off, |p| p.prepared()))
+            .collect();
+        ProfileStimulation { profiles, prepared }
+    }
+
     /// Every muscle with the same profile.
     pub fn uniform(n_muscle: usize, profile: StimulationProfile) -> Self {
-        ProfileStimulation {
-            profiles: vec![Some(profile); n_muscle],
-        }
+        Self::new(vec![Some(profile); n_muscle])
+    }
+
+    /// The profiles, in model muscle order.
+    pub fn profiles(&self) -> &[Option<StimulationProfile>] {
+        &self.profiles
     }
 
     /// Match a table of named profiles (as from [`crate::stimulation::parse_csv`]) to the
@@ -142,7 +156,7 @@ impl ProfileStimulation {
         let profiles = match_named(muscles, &entries, mirror, source_name, model, |p| {
             p.mirrored()
         })?;
-        Ok(ProfileStimulation { profiles })
+        Ok(Self::new(profiles))
     }
 
     /// Number of muscles with a profile.
@@ -295,9 +309,16 @@ impl Stimulation for TableStimulation {
 }
 
 impl Stimulation for ProfileStimulation {
+    /// Each muscle's [`StimulationProfile::stim`], bit for bit, from the prepared profiles.
     fn fill(&mut self, t: f64, stim: &mut [f64]) {
-        for (s, p) in stim.iter_mut().zip(&self.profiles) {
-            *s = p.as_ref().map_or(0.0, |p| p.stim(t));
+        let n = stim.len().min(self.prepared.len());
+        let (stim, prepared) = (&mut stim[..n], &self.prepared[..n]);
+        if !t.is_finite() {
+            stim.fill(0.0);
+            return;
+        }
+        for (s, p) in stim.iter_mut().zip(prepared) {
+            *s = p.stim(t);
         }
     }
 }
@@ -327,8 +348,8 @@ mod tests {
         ];
         let s = ProfileStimulation::from_named(&muscles, &table, true, "t.csv", "m").unwrap();
         assert_eq!(s.n_stimulated(), 3);
-        assert_eq!(s.profiles[1], Some(p.mirrored()));
-        assert_eq!(s.profiles[2], None);
+        assert_eq!(s.profiles()[1], Some(p.mirrored()));
+        assert_eq!(s.profiles()[2], None);
         let mut stim = [9.0; 5];
         let mut s = s;
         s.fill(0.2, &mut stim);
