@@ -17,8 +17,12 @@ use std::process::Command;
 pub const MODELS: [&str; 3] = ["kudo_skeleton", "kudo2seg", "chain"];
 
 /// Interleaved rounds of every program per model; each time is the best round's (the machine is
-/// shared: the best round is the one least disturbed).
-const ROUNDS: usize = 3;
+/// shared: the best round is the one least disturbed). Six, not three: on the AMD EPYC virtual
+/// machine of 2026-12-24 every program's medians fall into two modes some 40 % apart that switch
+/// within seconds (ours: mass matrix 585–620 or 830–970 ns, forward dynamics 1640–1690 or
+/// 2110–2170 ns, from one build, with ASLR on or off), and three rounds often caught only the
+/// slow one.
+const ROUNDS: usize = 6;
 
 /// Largest accepted relative difference of a peer form's accelerations or mass matrix.
 pub const TOLERANCE: f64 = 1e-9;
