@@ -66,10 +66,13 @@ pub struct Bremermann {
     bounds: Bounds,
     rng: Stream,
     x: Vec<f64>,
+    /// `inf` until the start is evaluated, or while no finite value has been seen.
+    #[serde(with = "crate::nonfinite::scalar")]
     value: f64,
     phase: Phase,
     direction: Vec<f64>,
-    /// Values at λ = −2, −1, 1, 2 of the current iteration.
+    /// Values at λ = −2, −1, 1, 2 of the current iteration (any of them may be non-finite).
+    #[serde(with = "crate::nonfinite::vec")]
     line_values: Vec<f64>,
     /// Best point of the current iteration so far.
     iteration_best: Option<(Vec<f64>, f64)>,

@@ -46,9 +46,16 @@ pub struct CompassSettings {
     pub min_step: f64,
     /// Largest step (fraction of each range) a coordinate's step grows to.
     pub max_step: f64,
-    /// Stop after this many iterations without improvement.
+    /// Stop after this many iterations in a row without an improvement above
+    /// [`STAGNATION_TOLERANCE`]. A failed poll halves every step, so failures in a row end at
+    /// the smallest-step stop within about `log2(max_step / min_step) + 1` polls: this guard
+    /// ends the other kind of run, one still moving but by ever smaller gains.
     pub stagnation_iterations: u64,
 }
+
+/// The smallest gain of the objective that resets the stagnation count (the same rule as
+/// CMA-ES's `tol_fun`): smaller gains still move the search, but count as no improvement.
+pub const STAGNATION_TOLERANCE: f64 = 1e-12;
 
 impl Default for CompassSettings {
     fn default() -> Self {
@@ -80,6 +87,8 @@ pub struct Compass {
     settings: CompassSettings,
     bounds: Bounds,
     x: Vec<f64>,
+    /// `inf` until the start is evaluated, or while no finite value has been seen.
+    #[serde(with = "crate::nonfinite::scalar")]
     value: f64,
     /// Per coordinate, the step as a fraction of its range.
     steps: Vec<f64>,
@@ -207,9 +216,13 @@ impl Compass {
         self.last_moved = moved.len();
         match next {
             Some((x, v)) if v < self.value => {
+                if self.value - v > STAGNATION_TOLERANCE {
+                    self.since_improvement = 0;
+                } else {
+                    self.since_improvement += 1;
+                }
                 self.x = x;
                 self.value = v;
-                self.since_improvement = 0;
             }
             _ => {
                 self.since_improvement += 1;
@@ -225,7 +238,7 @@ impl Compass {
         self.phase = Phase::Poll;
         if self.stop.is_none() && self.since_improvement >= self.settings.stagnation_iterations {
             self.stop = Some(format!(
-                "no improvement for {} iterations",
+                "no improvement above {STAGNATION_TOLERANCE:e} for {} iterations",
                 self.settings.stagnation_iterations
             ));
         }

@@ -40,7 +40,10 @@ pub struct RunSettings {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BestCandidate {
     pub x: Vec<f64>,
+    #[serde(with = "crate::nonfinite::scalar")]
     pub value: f64,
+    /// The candidate's objective terms; a failed simulation's are NaN (written `"NaN"`).
+    #[serde(with = "crate::nonfinite::vec")]
     pub terms: Vec<f64>,
     pub term_names: Vec<String>,
     /// Evaluation count at which it was found (1-based).

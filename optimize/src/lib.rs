@@ -32,6 +32,7 @@ pub mod evaluate;
 pub mod functions;
 #[cfg(feature = "mpi")]
 pub mod mpi;
+mod nonfinite;
 pub mod rng;
 
 pub use bremermann::{Bremermann, BremermannSettings};

@@ -222,3 +222,98 @@ fn resume_errors_name_the_file() {
     assert!(matches!(wrong, RunError::BadCheckpoint { .. }), "{wrong}");
     assert_eq!(cmaes().name(), "cmaes");
 }
+
+/// Sphere, except at one point: there the value is `start_value` and the terms NaN (a walking
+/// candidate whose simulation failed: a finite penalty with NaN terms, or no value at all).
+struct FailsAtStart {
+    start: Vec<f64>,
+    start_value: f64,
+}
+impl Problem for FailsAtStart {
+    fn bounds(&self) -> &Bounds {
+        static B: std::sync::OnceLock<Bounds> = std::sync::OnceLock::new();
+        B.get_or_init(|| Bounds::uniform(4, -3.0, 3.0).unwrap())
+    }
+    fn term_names(&self) -> Vec<String> {
+        vec!["sphere".into()]
+    }
+    fn evaluate(&self, x: &[f64]) -> Evaluation {
+        if x == self.start.as_slice() {
+            return Evaluation {
+                value: self.start_value,
+                terms: vec![f64::NAN],
+            };
+        }
+        let v: f64 = x.iter().map(|xi| xi * xi).sum();
+        Evaluation {
+            value: v,
+            terms: vec![v],
+        }
+    }
+}
+
+#[test]
+fn runs_whose_start_fails_resume_after_any_batch() {
+    // JSON has no NaN or inf: checkpoints write them as strings (optimize's `nonfinite`), so a
+    // run is resumable while its only value is the failed start's.
+    let start = vec![1.3, -0.7, 2.1, 0.4];
+    for start_value in [f64::NAN, f64::INFINITY, 1e10] {
+        let p = FailsAtStart {
+            start: start.clone(),
+            start_value,
+        };
+        let e = SerialEvaluator(&p);
+        let compass = || Compass::new(CompassSettings::default(), p.bounds().clone(), &start);
+        let bremermann =
+            || Bremermann::new(BremermannSettings::default(), p.bounds().clone(), &start, 5);
+        let cmaes = || {
+            let s = CmaesSettings {
+                score_start: true,
+                ..Default::default()
+            };
+            Cmaes::new(s, p.bounds().clone(), &start, 5)
+        };
+        let all = RunSettings {
+            max_iterations: Some(6),
+            skip_fsync: true,
+            ..Default::default()
+        };
+        let part = RunSettings {
+            max_evaluations: Some(1),
+            skip_fsync: true,
+            ..Default::default()
+        };
+        macro_rules! check {
+            ($make:expr, $ty:ty, $name:literal) => {{
+                let whole = tempfile::tempdir().unwrap();
+                run(
+                    $make().unwrap(),
+                    vec![],
+                    &e,
+                    whole.path(),
+                    &all,
+                    &mut |_| {},
+                )
+                .unwrap();
+                let dir = tempfile::tempdir().unwrap();
+                run($make().unwrap(), vec![], &e, dir.path(), &part, &mut |_| {}).unwrap();
+                let checkpoint = fs::read_to_string(dir.path().join("checkpoint.json")).unwrap();
+                resume::<$ty, _>(&e, dir.path(), &all, &mut |_| {}).unwrap_or_else(|err| {
+                    panic!(
+                        "{} with start value {start_value}: {err}\n{checkpoint}",
+                        $name
+                    )
+                });
+                assert_eq!(
+                    files(dir.path()),
+                    files(whole.path()),
+                    "{} with start value {start_value}",
+                    $name
+                );
+            }};
+        }
+        check!(compass, Compass, "compass");
+        check!(bremermann, Bremermann, "Bremermann");
+        check!(cmaes, Cmaes, "CMA-ES with score_start");
+    }
+}

@@ -227,6 +227,8 @@ fn cmaes_score_start_evaluates_the_start_first_and_then_samples_as_without_it() 
 #[test]
 fn compass_search_finds_the_sphere_and_ellipsoid_minima_to_its_smallest_step() {
     // The ellipsoid's axes differ by 10⁶ in curvature; per-coordinate steps need no scaling.
+    // The start is off the grid of the first step (0.05 of the range 10: multiples of 0.5), so
+    // the search cannot land on the minimum exactly and has to shrink its steps to get close.
     for f in [sphere as fn(&[f64]) -> f64, ellipsoid] {
         let p = TestProblem {
             function: f,
@@ -234,17 +236,38 @@ fn compass_search_finds_the_sphere_and_ellipsoid_minima_to_its_smallest_step() {
         };
         let s = CompassSettings {
             step: 0.05,
-            min_step: 1e-7,
+            min_step: 1e-9,
             max_step: 0.2,
             stagnation_iterations: 100,
         };
         let o = Compass::new(
             s,
             p.bounds().clone(),
-            &[2.0, -1.0, 3.0, 0.5, -4.0, 1.5, -2.5, 4.5],
+            &[2.03, -1.07, 3.11, 0.47, -3.93, 1.58, -2.41, 4.62],
         )
         .unwrap();
-        let (x, v, evals) = minimise(o, &p, 100_000);
+        let dir = tempfile::tempdir().unwrap();
+        let settings = RunSettings {
+            max_evaluations: Some(100_000),
+            skip_fsync: true,
+            ..Default::default()
+        };
+        let summary = run(
+            o,
+            vec![],
+            &SerialEvaluator(&p),
+            dir.path(),
+            &settings,
+            &mut |_| {},
+        )
+        .unwrap();
+        let best = summary.best.unwrap();
+        let (x, v, evals) = (best.x, best.value, summary.evaluations);
+        assert!(
+            summary.stop.contains("smallest step"),
+            "stopped by `{}`",
+            summary.stop
+        );
         assert!(v < 1e-8, "best {v} after {evals} evaluations");
         assert!(x.iter().all(|xi| xi.abs() < 1e-4), "{x:?}");
         // Separable: the combined moves walk all coordinates together, so far fewer
