@@ -161,6 +161,10 @@ struct Report {
 const MSK_MODEL: &str = "kudo2seg";
 const MSK_DURATION: f64 = 1.68;
 const MSK_STIM: f64 = 0.05;
+/// Criterion runs of the musculoskeletal benchmarks; each figure is the best run's median. On
+/// the shared virtual machines here a program's speed switches between two modes some 40 %
+/// apart within minutes (BENCHMARKS.md, "Speed"), and one run may see only the slow one.
+const MSK_ROUNDS: usize = 3;
 
 /// The musculoskeletal rows: criterion medians of `benches/benches/musculoskeletal.rs`, the
 /// CLI run with its files, and OpenSim's forward simulation of the exported `.osim`.
@@ -190,17 +194,41 @@ fn msk_comparison(
     python: &Path,
     bench_dir: &Path,
 ) -> Result<MskTiming, String> {
-    let home = bench_dir.join("criterion-msk");
-    if home.exists() {
-        std::fs::remove_dir_all(&home)
-            .map_err(|e| format!("cannot remove {}: {e}", home.display()))?;
+    let names = [
+        "state_derivative",
+        "simulation_default",
+        "simulation_rtol_1e-3",
+        "simulation_rtol_1e-3_jacobian_reuse_4",
+        "simulation_rtol_1e-6",
+        "simulation_dopri5_default",
+    ];
+    let mut best = BTreeMap::<&str, f64>::new();
+    for round in 0..MSK_ROUNDS {
+        eprintln!(
+            "musculoskeletal benchmarks, round {} of {MSK_ROUNDS}",
+            round + 1
+        );
+        let home = bench_dir.join("criterion-msk");
+        if home.exists() {
+            std::fs::remove_dir_all(&home)
+                .map_err(|e| format!("cannot remove {}: {e}", home.display()))?;
+        }
+        cargo(root)
+            .args(["bench", "-p", "nmsim-benches", "--bench", "musculoskeletal"])
+            .env("CRITERION_HOME", &home)
+            .status_ok("cargo bench -p nmsim-benches --bench musculoskeletal")?;
+        let group = home.join(format!("musculoskeletal_{MSK_MODEL}"));
+        for name in names {
+            let ns = median_ns(&group.join(name).join("new/estimates.json"))?;
+            let b = best.entry(name).or_insert(f64::INFINITY);
+            *b = b.min(ns);
+        }
     }
-    cargo(root)
-        .args(["bench", "-p", "nmsim-benches", "--bench", "musculoskeletal"])
-        .env("CRITERION_HOME", &home)
-        .status_ok("cargo bench -p nmsim-benches --bench musculoskeletal")?;
-    let group = home.join(format!("musculoskeletal_{MSK_MODEL}"));
-    let estimate = |name: &str| median_ns(&group.join(name).join("new/estimates.json"));
+    let estimate = |name: &str| -> Result<f64, String> {
+        best.get(name)
+            .copied()
+            .ok_or_else(|| format!("no musculoskeletal benchmark `{name}`"))
+    };
     let derivative_ns = estimate("state_derivative")?;
     let simulation_default_s = estimate("simulation_default")? * 1e-9;
     let simulation_1e3_s = estimate("simulation_rtol_1e-3")? * 1e-9;
@@ -1394,7 +1422,8 @@ fn render_msk(
     let _ = writeln!(
         s,
         "## Musculoskeletal model: {MSK_MODEL}, {MSK_DURATION} s simulation\n\n\
-         Ours (criterion, `benches/benches/musculoskeletal.rs`): the full state derivative \
+         Ours (criterion, `benches/benches/musculoskeletal.rs`; each figure the best median of \
+         {MSK_ROUNDS} runs): the full state derivative \
          `[q, u, activation, L_CE]` (24 + 24 + 90 + 90) at a state 0.1 s into the simulation, \
          and the 1.68 s simulation of `nmsim simulate --model {MSK_MODEL} --constant-stim \
          {MSK_STIM}` from standing (ground contact, passive moments), outputs every 2 ms kept \
