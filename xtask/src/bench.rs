@@ -209,14 +209,7 @@ fn msk_comparison(
             round + 1
         );
         let home = bench_dir.join("criterion-msk");
-        if home.exists() {
-            std::fs::remove_dir_all(&home)
-                .map_err(|e| format!("cannot remove {}: {e}", home.display()))?;
-        }
-        cargo(root)
-            .args(["bench", "-p", "nmsim-benches", "--bench", "musculoskeletal"])
-            .env("CRITERION_HOME", &home)
-            .status_ok("cargo bench -p nmsim-benches --bench musculoskeletal")?;
+        criterion_bench(root, &home, "nmsim-benches", "musculoskeletal")?;
         let group = home.join(format!("musculoskeletal_{MSK_MODEL}"));
         for name in names {
             let ns = median_ns(&group.join(name).join("new/estimates.json"))?;
@@ -277,17 +270,22 @@ fn msk_comparison(
 /// Frames in one iteration of `trunk/benches/fit.rs` (its `n_frame`).
 const TRUNK_BENCH_FRAMES: f64 = 100.0;
 
-/// Runs the trunk fitting benchmark and returns frames fitted per second per model.
-fn trunk_fit(root: &Path, bench_dir: &Path) -> Result<Vec<(String, f64)>, String> {
-    let home = bench_dir.join("criterion-trunk");
+/// Runs `cargo bench -p PACKAGE --bench BENCH` with its criterion results in a fresh `home`.
+fn criterion_bench(root: &Path, home: &Path, package: &str, bench: &str) -> Result<(), String> {
     if home.exists() {
-        std::fs::remove_dir_all(&home)
+        std::fs::remove_dir_all(home)
             .map_err(|e| format!("cannot remove {}: {e}", home.display()))?;
     }
     cargo(root)
-        .args(["bench", "-p", "trunk", "--bench", "fit"])
-        .env("CRITERION_HOME", &home)
-        .status_ok("cargo bench -p trunk")?;
+        .args(["bench", "-p", package, "--bench", bench])
+        .env("CRITERION_HOME", home)
+        .status_ok(&format!("cargo bench -p {package} --bench {bench}"))
+}
+
+/// Runs the trunk fitting benchmark and returns frames fitted per second per model.
+fn trunk_fit(root: &Path, bench_dir: &Path) -> Result<Vec<(String, f64)>, String> {
+    let home = bench_dir.join("criterion-trunk");
+    criterion_bench(root, &home, "trunk", "fit")?;
     ["M1", "M2", "M3", "M6"]
         .iter()
         .map(|m| {
@@ -375,14 +373,7 @@ pub fn run(options: &Options) -> Result<(), String> {
 
     eprintln!("== criterion (ours)");
     let criterion_home = bench_dir.join("criterion");
-    if criterion_home.exists() {
-        std::fs::remove_dir_all(&criterion_home)
-            .map_err(|e| format!("cannot remove {}: {e}", criterion_home.display()))?;
-    }
-    cargo(&root)
-        .args(["bench", "-p", "nmsim-benches", "--bench", "dynamics"])
-        .env("CRITERION_HOME", &criterion_home)
-        .status_ok("cargo bench")?;
+    criterion_bench(&root, &criterion_home, "nmsim-benches", "dynamics")?;
     let mut ours = BTreeMap::new();
     for model in &generated_models {
         for stage in STAGES {
