@@ -202,6 +202,42 @@ impl PreparedProfile {
             PreparedProfile::Ramped(p) => p.stim(t),
         }
     }
+
+    /// Append to `out` the times in `(t0, t1)` where this profile jumps: the onsets
+    /// `onset + k·period` and offsets `onset + duration + k·period` of a rectangular pulse of
+    /// non-zero amplitude and duration (to rounding: the jump of [`PreparedProfile::stim`]
+    /// lies within a few ulps of each). A constant, an off and a smooth-edged profile are
+    /// continuous.
+    pub fn jumps(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        let PreparedProfile::Pulse {
+            onset,
+            period,
+            duration,
+            amplitude,
+        } = *self
+        else {
+            return;
+        };
+        if amplitude == 0.0
+            || duration <= 0.0
+            || !(t0.is_finite() && t1.is_finite() && t0 < t1 && onset.is_finite())
+        {
+            return;
+        }
+        for edge in [onset, onset + duration] {
+            let mut k = ((t0 - edge) / period).floor();
+            loop {
+                let t = edge + k * period;
+                if t >= t1 {
+                    break;
+                }
+                if t > t0 {
+                    out.push(t);
+                }
+                k += 1.0;
+            }
+        }
+    }
 }
 
 /// A pulse starting at 0, on for `d`, with smoothstep edges of width `ramp > 0`, at `x ≥ 0`.
@@ -748,6 +784,77 @@ mod prepared_tests {
     use super::StimulationProfile;
     use proptest::prelude::*;
 
+    /// `jumps` lists exactly the times where `stim` changes: it differs just before and just
+    /// after each, and is constant between consecutive ones.
+    fn jumps_are_where_stim_changes(p: StimulationProfile, t0: f64, t1: f64) {
+        let prepared = p.prepared();
+        let mut jumps = Vec::new();
+        prepared.jumps(t0, t1, &mut jumps);
+        jumps.sort_by(f64::total_cmp);
+        let eps = 1e-9;
+        for &j in &jumps {
+            assert!(t0 < j && j < t1, "{p:?}: jump {j} outside ({t0}, {t1})");
+            assert_ne!(p.stim(j - eps), p.stim(j + eps), "{p:?}: no jump at {j}");
+        }
+        let mut edges = vec![t0];
+        edges.extend(&jumps);
+        edges.push(t1);
+        for w in edges.windows(2) {
+            if w[1] - w[0] < 4.0 * eps {
+                continue;
+            }
+            let first = p.stim(w[0] + eps);
+            for k in 1..8 {
+                let t = w[0] + eps + (w[1] - w[0] - 2.0 * eps) * k as f64 / 8.0;
+                assert_eq!(
+                    p.stim(t),
+                    first,
+                    "{p:?}: a change at {t} between jumps {w:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn constant_off_and_smooth_profiles_have_no_jumps() {
+        let base = StimulationProfile {
+            onset: 0.1,
+            offset: 0.4,
+            amplitude: 0.5,
+            period: 1.12,
+            ramp: 0.0,
+        };
+        for p in [
+            StimulationProfile {
+                amplitude: 0.0,
+                ..base
+            },
+            StimulationProfile { ramp: 0.02, ..base },
+            StimulationProfile {
+                period: 0.0,
+                ..base
+            },
+            StimulationProfile {
+                offset: 0.1,
+                ..base
+            },
+        ] {
+            let mut jumps = Vec::new();
+            p.prepared().jumps(-1.0, 5.0, &mut jumps);
+            assert!(jumps.is_empty(), "{p:?}: {jumps:?}");
+        }
+        let mut jumps = Vec::new();
+        base.prepared().jumps(0.0, 2.3, &mut jumps);
+        jumps.sort_by(f64::total_cmp);
+        let expected = [0.1, 0.4, 0.1 + 1.12, 0.4 + 1.12];
+        assert_eq!(jumps.len(), expected.len(), "{jumps:?}");
+        for (j, e) in jumps.iter().zip(expected) {
+            assert!((j - e).abs() < 1e-12, "{jumps:?}");
+        }
+        base.prepared().jumps(1.0, f64::INFINITY, &mut jumps);
+        assert_eq!(jumps.len(), 4, "an unbounded interval adds nothing");
+    }
+
     fn same(p: StimulationProfile, t: f64) {
         let (a, b) = (p.prepared().stim(t), p.stim(t));
         assert!(
@@ -807,6 +914,18 @@ mod prepared_tests {
             same(p, onset);
             same(p, offset);
             same(p, t.round());
+        }
+
+        #[test]
+        fn random_pulses_jump_where_listed(
+            onset in 0.0f64..1.12,
+            offset in 0.0f64..1.12,
+            amplitude in 0.01f64..1.0,
+            t0 in -1.0f64..2.0,
+            length in 0.001f64..3.0,
+        ) {
+            let p = StimulationProfile { onset, offset, amplitude, period: 1.12, ramp: 0.0 };
+            jumps_are_where_stim_changes(p, t0, t0 + length);
         }
     }
 }

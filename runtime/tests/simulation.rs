@@ -113,6 +113,7 @@ fn settings(method: Method, output: Output, duration: f64) -> Settings {
         atol: 1e-12,
         max_step: None,
         jacobian_reuse: 1,
+        stop_at_breakpoints: false,
     }
 }
 
@@ -203,6 +204,72 @@ fn rows_carry_the_models_outputs_at_the_rows_state() {
         assert_eq!(given, recomputed);
         assert!((given - 2.0).abs() < 1e-9);
     }
+}
+
+/// `x' = 0` before `jump`, `1` after: a right-hand side with one jump, declared as a breakpoint.
+struct Switch {
+    jump: f64,
+}
+
+impl Ode for Switch {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn derivative(&mut self, t: f64, _x: &[f64], dx: &mut [f64]) -> Result<(), OdeError> {
+        dx[0] = if t >= self.jump { 1.0 } else { 0.0 };
+        Ok(())
+    }
+}
+
+impl Model for Switch {
+    type Outputs = ();
+    fn model_name(&self) -> &str {
+        "switch"
+    }
+    fn state_name(&self, _i: usize) -> String {
+        "x".to_string()
+    }
+    fn observe(&mut self, t: f64, x: &[f64], rate: &mut [f64]) -> Result<&(), OdeError> {
+        self.derivative(t, x, rate)?;
+        Ok(&())
+    }
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        if t0 < self.jump && self.jump < t1 {
+            out.push(self.jump);
+        }
+    }
+}
+
+#[test]
+fn stopping_at_breakpoints_integrates_across_a_jump_exactly_without_rejections() {
+    let run = |stop: bool| {
+        let mut m = Switch { jump: 0.0137 };
+        let mut x = [0.0];
+        let mut s = settings(Method::DormandPrince, Output::Interval(0.01), 0.03);
+        s.rtol = 1e-6;
+        s.atol = 1e-9;
+        s.stop_at_breakpoints = stop;
+        let mut rows = Vec::new();
+        let stats = simulate(&mut m, &mut x, &s, &mut |r: Row<()>| {
+            rows.push((r.t, r.state[0]));
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        (x[0], rows, stats)
+    };
+    let (plain, plain_rows, plain_stats) = run(false);
+    let (stopped, rows, stats) = run(true);
+    // x(0.03) = 0.03 − 0.0137, to the 1e-12 s the stop keeps clear of the jump, and the
+    // rows stay on the output grid.
+    assert!((stopped - 0.0163).abs() < 1e-11, "{stopped}");
+    assert_eq!(
+        rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+        plain_rows.iter().map(|r| r.0).collect::<Vec<_>>()
+    );
+    assert_eq!(stats.rejected, 0, "{stats:?}");
+    // Without the stop, a step across the jump is rejected until one ends near it.
+    assert!(plain_stats.rejected > 0, "{plain_stats:?}");
+    assert!((plain - 0.0163).abs() > (stopped - 0.0163).abs());
 }
 
 /// The hand-made leg standing on a support, driven by one profile on every muscle.

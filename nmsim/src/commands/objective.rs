@@ -279,6 +279,10 @@ impl Stimulation for Counted<'_> {
         self.count.fetch_add(1, Ordering::Relaxed);
         self.inner.fill(t, stim)
     }
+
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        self.inner.breakpoints(t0, t1, out)
+    }
 }
 
 /// One walking simulation from the full state `x0` under `stimulation`, recorded for the
@@ -540,6 +544,7 @@ pub fn run(args: &ObjectiveArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         atol: args.atol,
         max_step: None,
         jacobian_reuse: 1,
+        stop_at_breakpoints: false,
     };
     let objective = ObjectiveSettings {
         steps: args.steps,
@@ -593,6 +598,7 @@ mod tests {
             atol: 1e-6,
             max_step: None,
             jacobian_reuse: 1,
+            stop_at_breakpoints: false,
         };
         let objective = ObjectiveSettings::default();
         let run = |budget| {

@@ -175,6 +175,7 @@ fn settings(args: &SimulateArgs, musculoskeletal: bool) -> anyhow::Result<Settin
         atol: args.atol.unwrap_or(defaults.atol),
         max_step,
         jacobian_reuse: args.jacobian_reuse,
+        stop_at_breakpoints: false,
     };
     settings.check()?;
     Ok(settings)

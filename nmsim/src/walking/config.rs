@@ -53,6 +53,10 @@ pub struct RunConfig {
     /// Steps one Rosenbrock-W Jacobian approximation serves (`simulation.jacobian_reuse`; 1,
     /// a new one every step, unless set).
     pub jacobian_reuse: usize,
+    /// Stop the integrator at every edge of a rectangular stimulation pulse
+    /// (`simulation.stop_at_stimulation_edges`; off unless set: it changes what a candidate
+    /// scores).
+    pub stop_at_stimulation_edges: bool,
     pub output_step: f64,
     /// Derivative evaluations allowed per simulation; beyond it a candidate counts as failed.
     pub evaluation_budget: u64,
@@ -178,6 +182,8 @@ struct RawSimulation {
     output_step_s: Option<Spanned<f64>>,
     #[serde(default)]
     jacobian_reuse: Option<Spanned<i64>>,
+    #[serde(default)]
+    stop_at_stimulation_edges: Option<Spanned<bool>>,
     #[serde(default)]
     evaluation_budget: Option<Spanned<i64>>,
 }
@@ -341,14 +347,16 @@ impl Checker<'_> {
 }
 
 /// The simulation driver's settings of a walking simulation: Rosenbrock-W over `duration`
-/// with rows every `output_step`, one Jacobian approximation for `jacobian_reuse` steps (the
-/// one rule `nmsim optimize` and `nmsim walk` share).
+/// with rows every `output_step`, one Jacobian approximation for `jacobian_reuse` steps,
+/// stopping at the stimulation's pulse edges if asked (the one rule `nmsim optimize` and
+/// `nmsim walk` share).
 pub fn walking_simulation(
     duration: f64,
     output_step: f64,
     rtol: f64,
     atol: f64,
     jacobian_reuse: usize,
+    stop_at_stimulation_edges: bool,
 ) -> Settings {
     Settings {
         duration,
@@ -358,6 +366,7 @@ pub fn walking_simulation(
         atol,
         max_step: None,
         jacobian_reuse,
+        stop_at_breakpoints: stop_at_stimulation_edges,
     }
 }
 
@@ -396,6 +405,7 @@ impl RunConfig {
             self.rtol,
             self.atol,
             self.jacobian_reuse,
+            self.stop_at_stimulation_edges,
         )
     }
 
@@ -652,6 +662,9 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         Some(v) => c.count("simulation.jacobian_reuse", v, 1)? as usize,
         None => 1,
     };
+    let stop_at_stimulation_edges = sim
+        .and_then(|s| s.stop_at_stimulation_edges.as_ref())
+        .is_some_and(|v| *v.get_ref());
 
     let evaluation_budget = match sim.and_then(|s| s.evaluation_budget.as_ref()) {
         Some(v) => c.count("simulation.evaluation_budget", v, 1)?,
@@ -810,6 +823,7 @@ pub fn parse_config(text: &str, path: &Path) -> Result<RunConfig, ConfigError> {
         rtol,
         atol,
         jacobian_reuse,
+        stop_at_stimulation_edges,
         output_step,
         evaluation_budget,
         weights,
@@ -900,6 +914,23 @@ jacobian_reuse = 4",
         )
         .unwrap();
         assert_eq!(kept.simulation_settings().jacobian_reuse, 4);
+        // The integrator runs across the pulse edges unless the file asks it to stop there.
+        assert!(!c.simulation_settings().stop_at_breakpoints);
+        let edges = parse_config(
+            &GOOD.replace(
+                "duration_s = 0.5",
+                "duration_s = 0.5
+stop_at_stimulation_edges = true",
+            ),
+            Path::new("/tmp/runs/config.toml"),
+        )
+        .unwrap();
+        assert!(edges.simulation_settings().stop_at_breakpoints);
+        assert!(
+            crate::walking::WalkSettings::from_run_config(&edges)
+                .simulation()
+                .stop_at_breakpoints
+        );
         assert_eq!(c.steps, 3);
         assert_eq!(c.duration, 0.5);
         assert_eq!(c.max_evaluations, Some(100));

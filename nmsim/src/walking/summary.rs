@@ -44,6 +44,7 @@ pub fn summary(rec: &WalkRecord, events: &GaitEvents, window: &AnalysisWindow) -
             "rtol": rec.config.rtol,
             "atol": rec.config.atol,
             "jacobian_reuse": rec.config.jacobian_reuse,
+            "stop_at_stimulation_edges": rec.config.stop_at_stimulation_edges,
         },
         "rms_ang_deg": terms.rms_ang_deg,
         "energy_j_per_kg_m": terms.energy_gross_per_metre,

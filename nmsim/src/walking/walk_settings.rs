@@ -29,6 +29,8 @@ pub struct WalkSettings {
     pub atol: f64,
     /// Steps one Rosenbrock-W Jacobian approximation serves (1: renewed every step).
     pub jacobian_reuse: usize,
+    /// Stop the integrator at the stimulation's pulse edges.
+    pub stop_at_stimulation_edges: bool,
     /// Interval of the output rows (s).
     pub output_step: f64,
     /// Derivative evaluations allowed (the run's budget; beyond it the walk counts as
@@ -70,6 +72,7 @@ impl WalkSettings {
             rtol: s.rtol,
             atol: s.atol,
             jacobian_reuse: s.jacobian_reuse,
+            stop_at_stimulation_edges: s.stop_at_breakpoints,
             output_step,
             evaluation_budget: None,
             weights: [w.rms_ang, w.energy, w.head_acceleration, w.head_excursion],
@@ -93,6 +96,7 @@ impl WalkSettings {
             rtol: c.rtol,
             atol: c.atol,
             jacobian_reuse: c.jacobian_reuse,
+            stop_at_stimulation_edges: c.stop_at_stimulation_edges,
             output_step: c.output_step,
             evaluation_budget: Some(c.evaluation_budget),
             weights: c.weights,
@@ -120,6 +124,7 @@ impl WalkSettings {
             self.rtol,
             self.atol,
             self.jacobian_reuse,
+            self.stop_at_stimulation_edges,
         )
     }
 

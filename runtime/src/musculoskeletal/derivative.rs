@@ -198,6 +198,11 @@ impl<'a> MusculoskeletalOde<'a> {
         )
     }
 
+    /// Append the stimulation's jumps in `(t0, t1)` to `out` ([`Stimulation::breakpoints`]).
+    pub fn stimulation_breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        self.stimulation.breakpoints(t0, t1, out);
+    }
+
     /// Replace the stimulation source.
     pub fn set_stimulation(&mut self, stimulation: Box<dyn Stimulation + Send + 'a>) {
         self.stimulation = stimulation;

@@ -11,11 +11,22 @@ use crate::stimulation::{
 pub trait Stimulation {
     /// Write `STIM(t)` of every muscle into `stim`.
     fn fill(&mut self, t: f64, stim: &mut [f64]);
+
+    /// Append to `out` the times in `(t0, t1)` where some muscle's `STIM` jumps (none by
+    /// default: a continuous source). The simulation stops its integrator there when asked
+    /// to ([`crate::simulation::Settings::stop_at_breakpoints`]).
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        let _ = (t0, t1, out);
+    }
 }
 
 impl<S: Stimulation + ?Sized> Stimulation for Box<S> {
     fn fill(&mut self, t: f64, stim: &mut [f64]) {
         (**self).fill(t, stim)
+    }
+
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        (**self).breakpoints(t0, t1, out)
     }
 }
 
@@ -306,6 +317,13 @@ impl Stimulation for TableStimulation {
             TableStimulation::PiecewiseLinear(s) => s.fill(t, stim),
         }
     }
+
+    /// The profiles' pulse edges; piecewise-linear excitations are continuous.
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        if let TableStimulation::Profiles(s) = self {
+            s.breakpoints(t0, t1, out);
+        }
+    }
 }
 
 impl Stimulation for ProfileStimulation {
@@ -319,6 +337,14 @@ impl Stimulation for ProfileStimulation {
         }
         for (s, p) in stim.iter_mut().zip(prepared) {
             *s = p.stim(t);
+        }
+    }
+
+    /// The rectangular pulses' edges ([`PreparedProfile::jumps`]); smooth-edged and constant
+    /// profiles have none.
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        for p in &self.prepared {
+            p.jumps(t0, t1, out);
         }
     }
 }

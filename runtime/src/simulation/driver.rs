@@ -69,7 +69,19 @@ pub struct Simulator {
     rate: Vec<f64>,
     /// RK4: the state before the step, restored when the step diverges.
     last_good: Vec<f64>,
+    /// The model's breakpoints in the current output interval
+    /// ([`Settings::stop_at_breakpoints`]).
+    breaks: Vec<f64>,
 }
+
+/// Breakpoints closer than this (s) to an interval's ends or to each other are not stops of
+/// their own: a sliver of a step would cost an evaluation for nothing.
+const BREAKPOINT_MIN_GAP: f64 = 1e-9;
+
+/// A breakpoint `b` ends a step at `b − ε` and the next step starts from the rate at `b + ε`,
+/// `ε = BREAKPOINT_SIDE · max(|b|, 1)` s: clear of the jump's rounding, and far below any
+/// tolerance (the state moves by `2ε` times its rate, unaccounted).
+const BREAKPOINT_SIDE: f64 = 1e-12;
 
 impl Simulator {
     /// A driver for models of `dim` state variables; refuses settings that cannot run
@@ -107,6 +119,7 @@ impl Simulator {
             stepper,
             rate: vec![0.0; dim],
             last_good: vec![0.0; dim],
+            breaks: Vec::new(),
         })
     }
 
@@ -178,7 +191,28 @@ impl Simulator {
                 let grid = OutputGrid::new(self.settings.duration, dt);
                 for i in 1..grid.len() {
                     let (t0, t1) = (grid.time(i - 1), grid.time(i));
-                    self.advance(model, t0, t1, false, x, &mut stats)?;
+                    let mut t = t0;
+                    if self.settings.stop_at_breakpoints {
+                        let mut breaks = std::mem::take(&mut self.breaks);
+                        breaks.clear();
+                        model.breakpoints(t0, t1, &mut breaks);
+                        breaks.sort_by(f64::total_cmp);
+                        for &b in &breaks {
+                            if b - t < BREAKPOINT_MIN_GAP || t1 - b < BREAKPOINT_MIN_GAP {
+                                continue;
+                            }
+                            // A step that ends exactly at `b` would evaluate its last stage
+                            // there, on the jump's far side (and a listed time may be a few
+                            // ulps off the jump): stop just before it, and start the next
+                            // step from the rate just after it.
+                            let side = BREAKPOINT_SIDE * b.abs().max(1.0);
+                            self.advance(model, t, b - side, false, x, &mut stats)?;
+                            self.evaluate(model, b + side, x, &mut stats)?;
+                            t = b - side;
+                        }
+                        self.breaks = breaks;
+                    }
+                    self.advance(model, t, t1, false, x, &mut stats)?;
                     self.deliver(model, t1, x, sink, &mut stats)?;
                 }
             }
@@ -192,6 +226,42 @@ impl Simulator {
             }
         }
         Ok(stats)
+    }
+
+    /// Evaluate the model at `(t, x)` (into `self.rate`, where the next step starts) without a
+    /// row: at a breakpoint.
+    fn evaluate<M: Model + ?Sized>(
+        &mut self,
+        model: &mut M,
+        t: f64,
+        x: &[f64],
+        stats: &mut SimulationStats,
+    ) -> Result<(), SimulationError> {
+        if let Err(e) = model.observe(t, x, &mut self.rate) {
+            return Err(self.evaluation_failed(model, t, e));
+        }
+        stats.evaluations += 1;
+        Ok(())
+    }
+
+    /// The guard's rule: an evaluation that fails is a blow-up, named by the rates it left
+    /// non-finite, with the model's complaint.
+    fn evaluation_failed<M: Model + ?Sized>(
+        &self,
+        model: &M,
+        t: f64,
+        e: crate::integrate::OdeError,
+    ) -> SimulationError {
+        SimulationError::Diverged {
+            model: model.model_name().to_string(),
+            t,
+            variables: (0..self.dim)
+                .filter(|&i| !self.rate[i].is_finite())
+                .map(|i| model.state_name(i))
+                .collect(),
+            fastest: Vec::new(),
+            cause: Some(e.message),
+        }
     }
 
     /// The row at `(t, x)`: evaluate the model there and pass it to the sink.
@@ -209,20 +279,7 @@ impl Simulator {
     {
         let outputs = match model.observe(t, x, &mut self.rate) {
             Ok(outputs) => outputs,
-            // The guard's rule: an evaluation that fails is a blow-up, named by the rates it
-            // left non-finite, with the model's complaint.
-            Err(e) => {
-                return Err(SimulationError::Diverged {
-                    model: model.model_name().to_string(),
-                    t,
-                    variables: (0..self.dim)
-                        .filter(|&i| !self.rate[i].is_finite())
-                        .map(|i| model.state_name(i))
-                        .collect(),
-                    fastest: Vec::new(),
-                    cause: Some(e.message),
-                })
-            }
+            Err(e) => return Err(self.evaluation_failed(model, t, e)),
         };
         stats.evaluations += 1;
         let flow = sink.row(Row {

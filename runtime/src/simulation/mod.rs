@@ -71,6 +71,7 @@
 //!     atol: 1e-12,
 //!     max_step: None,
 //!     jacobian_reuse: 1,
+//!     stop_at_breakpoints: false,
 //! };
 //! let mut simulator = Simulator::new(2, settings)?;
 //! let mut rows = Vec::new();

@@ -31,6 +31,12 @@ pub trait Model: Ode {
     fn linearly_implicit(&mut self) -> Option<&mut (dyn LinearlyImplicitOde + '_)> {
         None
     }
+
+    /// Append to `out` the times in `(t0, t1)` where the model's right-hand side jumps (none
+    /// by default); with [`super::Settings::stop_at_breakpoints`] the integrator stops there.
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        let _ = (t0, t1, out);
+    }
 }
 
 /// The name of state variable `index` of `sys`'s state `[q, u, activation, L_CE]` (a passive
@@ -109,5 +115,10 @@ impl Model for MusculoskeletalOde<'_> {
 
     fn linearly_implicit(&mut self) -> Option<&mut (dyn LinearlyImplicitOde + '_)> {
         Some(self)
+    }
+
+    /// The stimulation's jumps ([`crate::musculoskeletal::Stimulation::breakpoints`]).
+    fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
+        self.stimulation_breakpoints(t0, t1, out);
     }
 }

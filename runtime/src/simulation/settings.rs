@@ -60,6 +60,12 @@ pub struct Settings {
     /// step, the default). Above 1 the factorisation of `I − hγW` is also kept while the
     /// step changes by less than [`REUSED_SHIFT_TOLERANCE`] ([`crate::integrate::RosenbrockW`]).
     pub jacobian_reuse: usize,
+    /// Stop the integrator at the model's breakpoints ([`super::Model::breakpoints`]: the
+    /// times its right-hand side jumps, such as the edges of rectangular stimulation pulses)
+    /// and start again from a fresh evaluation there, instead of letting a step straddle the
+    /// jump (which the error control rejects until a step ends near it). Off by default: it
+    /// changes the trajectory's last bits against a run without it.
+    pub stop_at_breakpoints: bool,
 }
 
 /// The relative change of the Rosenbrock-W step within which a kept `W`'s factorisation is
@@ -91,6 +97,7 @@ impl Settings {
             atol: 1e-6,
             max_step: None,
             jacobian_reuse: 1,
+            stop_at_breakpoints: false,
         }
     }
 
@@ -105,6 +112,7 @@ impl Settings {
             atol: 1e-10,
             max_step: None,
             jacobian_reuse: 1,
+            stop_at_breakpoints: false,
         }
     }
 
