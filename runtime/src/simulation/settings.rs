@@ -63,8 +63,9 @@ pub struct Settings {
     /// Stop the integrator at the model's breakpoints ([`super::Model::breakpoints`]: the
     /// times its right-hand side jumps, such as the edges of rectangular stimulation pulses)
     /// and start again from a fresh evaluation there, instead of letting a step straddle the
-    /// jump (which the error control rejects until a step ends near it). Off by default: it
-    /// changes the trajectory's last bits against a run without it.
+    /// jump (which the error control rejects until a step ends near it). Applies to an output
+    /// grid ([`Output::Interval`]; [`Output::EveryStep`] ignores it). Off by default: it
+    /// changes the trajectory against a run without it.
     pub stop_at_breakpoints: bool,
 }
 
