@@ -99,9 +99,9 @@ impl StimulationProfile {
         }
     }
 
-    /// The profile with its per-profile work done once ([`PreparedProfile`]).
+    /// The profile with its per-profile work done once ([`PreparedProfile`]): every branch
+    /// of [`StimulationProfile::stim`] that does not depend on `t`.
     pub fn prepared(&self) -> PreparedProfile {
-        // The branches of `stim` that do not depend on `t`, in its order.
         if !self.period.is_finite() || self.period <= 0.0 {
             return PreparedProfile::Off;
         }
@@ -114,8 +114,19 @@ impl StimulationProfile {
         if duration >= self.period {
             return PreparedProfile::Constant(amplitude);
         }
-        if self.ramp > 0.0 {
-            return PreparedProfile::Ramped(*self);
+        let ramp = if self.ramp > 0.0 {
+            self.ramp.min(0.5 * self.period)
+        } else {
+            0.0
+        };
+        if ramp > 0.0 {
+            return PreparedProfile::Ramped {
+                onset: self.onset,
+                period: self.period,
+                duration,
+                amplitude,
+                ramp,
+            };
         }
         PreparedProfile::Pulse {
             onset: self.onset,
@@ -126,33 +137,13 @@ impl StimulationProfile {
     }
 
     /// `STIM(t)` in `[0, 1]` at time `t` (s; any real `t`, the profile repeats). Zero for a
-    /// non-positive or non-finite period.
+    /// non-positive or non-finite period, and at a non-finite `t`. A simulation evaluates
+    /// the [`PreparedProfile`] instead, which skips the per-profile part of this.
     pub fn stim(&self, t: f64) -> f64 {
-        if !self.period.is_finite() || self.period <= 0.0 || !t.is_finite() {
+        if !t.is_finite() {
             return 0.0;
         }
-        let amplitude = if self.amplitude.is_nan() {
-            0.0
-        } else {
-            self.amplitude.clamp(0.0, 1.0)
-        };
-        let d = self.duration();
-        if d >= self.period {
-            return amplitude;
-        }
-        // Time since the onset of this cycle's pulse, in [0, period).
-        let tau = periodic_remainder(t - self.onset, self.period);
-        let ramp = if self.ramp > 0.0 {
-            self.ramp.min(0.5 * self.period)
-        } else {
-            0.0
-        };
-        if ramp == 0.0 {
-            return if tau < d { amplitude } else { 0.0 };
-        }
-        // This cycle's pulse and the tail of the previous one.
-        let shape = pulse(tau, d, ramp).max(pulse(tau + self.period, d, ramp));
-        amplitude * shape
+        self.prepared().stim(t)
     }
 }
 
@@ -175,8 +166,14 @@ pub enum PreparedProfile {
         duration: f64,
         amplitude: f64,
     },
-    /// With smooth edges: evaluated by the profile itself.
-    Ramped(StimulationProfile),
+    /// With smoothstep edges of width `ramp` (in `(0, period / 2]`).
+    Ramped {
+        onset: f64,
+        period: f64,
+        duration: f64,
+        amplitude: f64,
+        ramp: f64,
+    },
 }
 
 impl PreparedProfile {
@@ -199,7 +196,19 @@ impl PreparedProfile {
                     0.0
                 }
             }
-            PreparedProfile::Ramped(p) => p.stim(t),
+            PreparedProfile::Ramped {
+                onset,
+                period,
+                duration,
+                amplitude,
+                ramp,
+            } => {
+                // Time since the onset of this cycle's pulse, in [0, period); this cycle's
+                // pulse and the tail of the previous one.
+                let tau = periodic_remainder(t - onset, period);
+                let shape = pulse(tau, duration, ramp).max(pulse(tau + period, duration, ramp));
+                amplitude * shape
+            }
         }
     }
 

@@ -191,27 +191,11 @@ impl Simulator {
                 let grid = OutputGrid::new(self.settings.duration, dt);
                 for i in 1..grid.len() {
                     let (t0, t1) = (grid.time(i - 1), grid.time(i));
-                    let mut t = t0;
-                    if self.settings.stop_at_breakpoints {
-                        let mut breaks = std::mem::take(&mut self.breaks);
-                        breaks.clear();
-                        model.breakpoints(t0, t1, &mut breaks);
-                        breaks.sort_by(f64::total_cmp);
-                        for &b in &breaks {
-                            if b - t < BREAKPOINT_MIN_GAP || t1 - b < BREAKPOINT_MIN_GAP {
-                                continue;
-                            }
-                            // A step that ends exactly at `b` would evaluate its last stage
-                            // there, on the jump's far side (and a listed time may be a few
-                            // ulps off the jump): stop just before it, and start the next
-                            // step from the rate just after it.
-                            let side = BREAKPOINT_SIDE * b.abs().max(1.0);
-                            self.advance(model, t, b - side, false, x, &mut stats)?;
-                            self.evaluate(model, b + side, x, &mut stats)?;
-                            t = b - side;
-                        }
-                        self.breaks = breaks;
-                    }
+                    let t = if self.settings.stop_at_breakpoints {
+                        self.advance_to_breakpoints(model, t0, t1, x, &mut stats)?
+                    } else {
+                        t0
+                    };
                     self.advance(model, t, t1, false, x, &mut stats)?;
                     self.deliver(model, t1, x, sink, &mut stats)?;
                 }
@@ -226,6 +210,42 @@ impl Simulator {
             }
         }
         Ok(stats)
+    }
+
+    /// Integrate across the model's breakpoints in `(t0, t1)`, in order: a step that ended
+    /// exactly at a breakpoint `b` would evaluate its last stage there, on the jump's far side
+    /// (and a listed time may be a few ulps off the jump), so each stop is just before `b` and
+    /// the next step starts from the rate just after it. Returns the time reached (`t0` when
+    /// there is none).
+    fn advance_to_breakpoints<M: Model + ?Sized>(
+        &mut self,
+        model: &mut M,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+        stats: &mut SimulationStats,
+    ) -> Result<f64, SimulationError> {
+        let mut breaks = std::mem::take(&mut self.breaks);
+        breaks.clear();
+        model.breakpoints(t0, t1, &mut breaks);
+        breaks.sort_by(f64::total_cmp);
+        let mut t = t0;
+        let mut result = Ok(());
+        for &b in &breaks {
+            if b - t < BREAKPOINT_MIN_GAP || t1 - b < BREAKPOINT_MIN_GAP {
+                continue;
+            }
+            let side = BREAKPOINT_SIDE * b.abs().max(1.0);
+            result = self
+                .advance(model, t, b - side, false, x, stats)
+                .and_then(|_| self.evaluate(model, b + side, x, stats));
+            if result.is_err() {
+                break;
+            }
+            t = b - side;
+        }
+        self.breaks = breaks;
+        result.map(|()| t)
     }
 
     /// Evaluate the model at `(t, x)` (into `self.rate`, where the next step starts) without a
