@@ -9,6 +9,10 @@
 //! * `direct_forward_dynamics`: the same with the fixed-array functions of the generated module
 //!   and stack buffers, without the trait (no muscle tensions, as through the trait).
 //!
+//! And `trig/batch_21`, `trig/libm_21`: the sines and cosines of kudo_skeleton's 21 angles,
+//! by `runtime::trig::sin_cos` (what the generated code calls) and by libm's `sin_cos` one
+//! angle at a time (what it called before).
+//!
 //! Run through `cargo xtask bench`, which reads the results from `$CRITERION_HOME`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -141,7 +145,32 @@ macro_rules! direct_path {
     }};
 }
 
+/// The generated code's trigonometry batch against libm, at kudo_skeleton's 21 angles.
+fn trig(c: &mut Criterion) {
+    let sys = generated::find("kudo_skeleton").expect("kudo_skeleton is generated");
+    let state = match nmsim_benches::bench_state(sys) {
+        Ok(d) => d,
+        Err(e) => panic!("{e}"),
+    };
+    let angles: [f64; 21] = state.q[3..24].try_into().expect("24 coordinates");
+    let mut group = c.benchmark_group("trig");
+    group.bench_function("batch_21", |b| {
+        b.iter(|| runtime::trig::sin_cos(black_box(angles)))
+    });
+    group.bench_function("libm_21", |b| {
+        b.iter(|| {
+            let x = black_box(angles);
+            let (mut s, mut c) = ([0.0; 21], [0.0; 21]);
+            for i in 0..21 {
+                (s[i], c[i]) = x[i].sin_cos();
+            }
+            (s, c)
+        })
+    });
+}
+
 fn benches(c: &mut Criterion) {
+    trig(c);
     for sys in generated::systems() {
         trait_path(c, *sys);
     }

@@ -3,7 +3,7 @@
 //! Planar double pendulum about z: l1 = 1.0 m, m1 = 1.0 kg; l2 = 0.8 m, m2 = 0.6 kg
 //!
 //! 2 coordinates, 2 bodies, 2 points (0 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 198 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 199 operations in all.
 #![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
@@ -76,8 +76,8 @@ pub const PASSIVE_MOMENTS: [(usize, PassiveMoment); N_PASSIVE] = [];
 
 /// Generalised mass matrix `M(q)`, row-major.
 pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 4]) {
-    let q_theta2 = q[1];
-    let cos_q_theta2 = q_theta2.cos();
+    let (_, cosines) = runtime::trig::sin_cos([q[1]]);
+    let [cos_q_theta2] = cosines;
     let t1 = cos_q_theta2 * 0.24;
     let t2 = cos_q_theta2 * 0.48;
     let t3 = 0.6 + t2;
@@ -100,18 +100,15 @@ pub fn forcing(
     tensions: &[f64; N_MUSCLES],
     f: &mut [f64; N_Q],
 ) {
-    let q_theta1 = q[0];
-    let q_theta2 = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_theta1, sin_q_theta2] = sines;
+    let [cos_q_theta1, cos_q_theta2] = cosines;
     let u_theta1 = u[0];
     let u_theta2 = u[1];
     let tau_theta1 = tau[0];
     let tau_theta2 = tau[1];
-    let cos_q_theta1 = q_theta1.cos();
-    let sin_q_theta1 = q_theta1.sin();
     let t1 = sin_q_theta1 * 9.81;
     let t2 = cos_q_theta1 * 9.81;
-    let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
     let t3 = u_theta1 * u_theta1;
     let t4 = sin_q_theta2 * t3;
     let t5 = cos_q_theta2 * t3;
@@ -184,18 +181,15 @@ pub fn accelerations_from_kinematics(
     lines: &[[f64; 6]; N_MUSCLE_SEGMENTS],
     udot: &mut [f64; N_Q],
 ) {
-    let q_theta1 = q[0];
-    let q_theta2 = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_theta1, sin_q_theta2] = sines;
+    let [cos_q_theta1, cos_q_theta2] = cosines;
     let u_theta1 = u[0];
     let u_theta2 = u[1];
     let tau_theta1 = tau[0];
     let tau_theta2 = tau[1];
-    let cos_q_theta1 = q_theta1.cos();
-    let sin_q_theta1 = q_theta1.sin();
     let t1 = sin_q_theta1 * 9.81;
     let t2 = cos_q_theta1 * 9.81;
-    let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
     let t3 = u_theta1 * u_theta1;
     let t4 = sin_q_theta2 * t3;
     let t5 = cos_q_theta2 * t3;
@@ -228,17 +222,18 @@ pub fn accelerations_from_kinematics(
     let t32 = tau_theta1 - t31;
     let t33 = tau_theta2 - t21;
     let t34 = 0.128 + t22;
-    let t35 = t34 / 0.128;
+    let t35 = t34 * 7.8125;
     let t36 = t34 * t35;
     let t37 = t26 - t36;
-    let t38 = t33 * t35;
-    let t39 = t32 - t38;
-    let t40 = t39 / t37;
-    let t41 = t33 / 0.128;
-    let t42 = t35 * t40;
-    let t43 = t41 - t42;
-    udot[0] = t40;
-    udot[1] = t43;
+    let t38 = 1.0 / t37;
+    let t39 = t33 * t35;
+    let t40 = t32 - t39;
+    let t41 = t38 * t40;
+    let t42 = t33 * 7.8125;
+    let t43 = t35 * t41;
+    let t44 = t42 - t43;
+    udot[0] = t41;
+    udot[1] = t44;
 }
 
 /// The values of [`kinematics`]'s `shared` alone, for [`accelerations`].
@@ -286,13 +281,10 @@ pub fn contact_kinematics(
 
 /// Pose of every body frame in the ground frame.
 pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
-    let q_theta1 = q[0];
-    let q_theta2 = q[1];
-    let cos_q_theta1 = q_theta1.cos();
-    let sin_q_theta1 = q_theta1.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_theta1, sin_q_theta2] = sines;
+    let [cos_q_theta1, cos_q_theta2] = cosines;
     let t1 = -sin_q_theta1;
-    let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
     let t2 = cos_q_theta1 * cos_q_theta2;
     let t3 = sin_q_theta1 * sin_q_theta2;
     let t4 = t2 - t3;
@@ -317,12 +309,9 @@ pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
 
 /// Ground-frame position of every named point.
 pub fn point_positions(q: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
-    let q_theta1 = q[0];
-    let q_theta2 = q[1];
-    let cos_q_theta1 = q_theta1.cos();
-    let sin_q_theta1 = q_theta1.sin();
-    let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_theta1, sin_q_theta2] = sines;
+    let [cos_q_theta1, cos_q_theta2] = cosines;
     let t1 = cos_q_theta1 * cos_q_theta2;
     let t2 = sin_q_theta1 * sin_q_theta2;
     let t3 = t1 - t2;
@@ -341,14 +330,11 @@ pub fn point_positions(q: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
 
 /// Ground-frame velocity of every named point.
 pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
-    let q_theta1 = q[0];
-    let q_theta2 = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_theta1, sin_q_theta2] = sines;
+    let [cos_q_theta1, cos_q_theta2] = cosines;
     let u_theta1 = u[0];
     let u_theta2 = u[1];
-    let cos_q_theta1 = q_theta1.cos();
-    let sin_q_theta1 = q_theta1.sin();
-    let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
     let t1 = u_theta1 * cos_q_theta2;
     let t2 = u_theta1 * sin_q_theta2;
     let t3 = u_theta1 + u_theta2;
@@ -378,14 +364,11 @@ pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_P
 
 /// Kinetic and potential energy.
 pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
-    let q_theta1 = q[0];
-    let q_theta2 = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_theta1, sin_q_theta2] = sines;
+    let [cos_q_theta1, cos_q_theta2] = cosines;
     let u_theta1 = u[0];
     let u_theta2 = u[1];
-    let cos_q_theta1 = q_theta1.cos();
-    let sin_q_theta1 = q_theta1.sin();
-    let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
     let t1 = u_theta1 * cos_q_theta2;
     let t2 = u_theta1 * sin_q_theta2;
     let t3 = u_theta1 + u_theta2;
@@ -423,12 +406,9 @@ pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
 
 /// Whole-body centre of mass, ground frame.
 pub fn center_of_mass(q: &[f64; N_Q]) -> [f64; 3] {
-    let q_theta1 = q[0];
-    let q_theta2 = q[1];
-    let cos_q_theta1 = q_theta1.cos();
-    let sin_q_theta1 = q_theta1.sin();
-    let cos_q_theta2 = q_theta2.cos();
-    let sin_q_theta2 = q_theta2.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_theta1, sin_q_theta2] = sines;
+    let [cos_q_theta1, cos_q_theta2] = cosines;
     let t1 = cos_q_theta1 * cos_q_theta2;
     let t2 = sin_q_theta1 * sin_q_theta2;
     let t3 = t1 - t2;

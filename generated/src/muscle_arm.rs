@@ -3,7 +3,7 @@
 //! Planar two-link arm, three muscles (one with a conditional via point), one contact point
 //!
 //! 2 coordinates, 3 bodies, 1 points (1 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 606 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 607 operations in all.
 #![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
@@ -131,8 +131,8 @@ pub const PASSIVE_MOMENTS: [(usize, PassiveMoment); N_PASSIVE] = [
 
 /// Generalised mass matrix `M(q)`, row-major.
 pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 4]) {
-    let q_elbow_flexion = q[1];
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
+    let (_, cosines) = runtime::trig::sin_cos([q[1]]);
+    let [cos_q_elbow_flexion] = cosines;
     let t1 = cos_q_elbow_flexion * 0.043199999999999995;
     let t2 = cos_q_elbow_flexion * 0.08639999999999999;
     let t3 = t2 + 0.108;
@@ -155,7 +155,9 @@ pub fn forcing(
     tensions: &[f64; N_MUSCLES],
     f: &mut [f64; N_Q],
 ) {
-    let q_shoulder_flexion = q[0];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
     let q_elbow_flexion = q[1];
     let u_shoulder_flexion = u[0];
     let u_elbow_flexion = u[1];
@@ -166,12 +168,8 @@ pub fn forcing(
     let tension_biarticular_flexor = tensions[0];
     let tension_elbow_extensor = tensions[1];
     let tension_shoulder_flexor = tensions[2];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
     let t1 = sin_q_shoulder_flexion * 9.81;
     let t2 = cos_q_shoulder_flexion * 9.81;
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
     let t3 = u_shoulder_flexion * 0.3;
     let t4 = u_shoulder_flexion * t3;
     let t5 = sin_q_elbow_flexion * t4;
@@ -506,33 +504,31 @@ pub fn accelerations_from_kinematics(
     let t77 = t58 + t76;
     let t78 = tau_shoulder_flexion + t77;
     let t79 = tau_elbow_flexion + t71;
-    let t80 = t55 / 0.023280000000000002;
+    let t80 = t55 * 42.955326460481096;
     let t81 = t55 * t80;
     let t82 = t54 - t81;
-    let t83 = t79 * t80;
-    let t84 = t78 - t83;
-    let t85 = t84 / t82;
-    let t86 = t79 / 0.023280000000000002;
-    let t87 = t80 * t85;
-    let t88 = t86 - t87;
-    udot[0] = t85;
-    udot[1] = t88;
+    let t83 = 1.0 / t82;
+    let t84 = t79 * t80;
+    let t85 = t78 - t84;
+    let t86 = t83 * t85;
+    let t87 = t79 * 42.955326460481096;
+    let t88 = t80 * t86;
+    let t89 = t87 - t88;
+    udot[0] = t86;
+    udot[1] = t89;
 }
 
 /// The values of [`kinematics`]'s `shared` alone, for [`accelerations`].
 pub fn shared_kinematics(q: &[f64; N_Q], u: &[f64; N_Q], shared: &mut [f64; N_SHARED]) {
-    let q_shoulder_flexion = q[0];
-    let q_elbow_flexion = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
+    shared[0] = cos_q_shoulder_flexion;
+    shared[1] = sin_q_shoulder_flexion;
+    shared[2] = cos_q_elbow_flexion;
+    shared[3] = sin_q_elbow_flexion;
     let u_shoulder_flexion = u[0];
     let u_elbow_flexion = u[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    shared[0] = cos_q_shoulder_flexion;
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
-    shared[1] = sin_q_shoulder_flexion;
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    shared[2] = cos_q_elbow_flexion;
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
-    shared[3] = sin_q_elbow_flexion;
     let t1 = u_shoulder_flexion * 0.3;
     shared[4] = t1;
     let t2 = u_shoulder_flexion + u_elbow_flexion;
@@ -566,18 +562,16 @@ pub fn kinematics(
     velocities: &mut [[f64; 3]; N_CONTACTS],
     shared: &mut [f64; N_SHARED],
 ) {
-    let q_shoulder_flexion = q[0];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
+    shared[0] = cos_q_shoulder_flexion;
+    shared[1] = sin_q_shoulder_flexion;
+    shared[2] = cos_q_elbow_flexion;
+    shared[3] = sin_q_elbow_flexion;
     let q_elbow_flexion = q[1];
     let u_shoulder_flexion = u[0];
     let u_elbow_flexion = u[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    shared[0] = cos_q_shoulder_flexion;
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
-    shared[1] = sin_q_shoulder_flexion;
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    shared[2] = cos_q_elbow_flexion;
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
-    shared[3] = sin_q_elbow_flexion;
     let t1 = u_shoulder_flexion * 0.3;
     shared[4] = t1;
     let t2 = cos_q_elbow_flexion * t1;
@@ -785,14 +779,11 @@ pub fn contact_kinematics(
     positions: &mut [[f64; 3]; N_CONTACTS],
     velocities: &mut [[f64; 3]; N_CONTACTS],
 ) {
-    let q_shoulder_flexion = q[0];
-    let q_elbow_flexion = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
     let u_shoulder_flexion = u[0];
     let u_elbow_flexion = u[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
     let t1 = u_shoulder_flexion * 0.3;
     let t2 = cos_q_elbow_flexion * t1;
     let t3 = sin_q_elbow_flexion * t1;
@@ -826,13 +817,10 @@ pub fn contact_kinematics(
 
 /// Pose of every body frame in the ground frame.
 pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
-    let q_shoulder_flexion = q[0];
-    let q_elbow_flexion = q[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
     let t1 = -sin_q_shoulder_flexion;
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
     let t2 = cos_q_shoulder_flexion * cos_q_elbow_flexion;
     let t3 = sin_q_shoulder_flexion * sin_q_elbow_flexion;
     let t4 = t2 - t3;
@@ -863,12 +851,9 @@ pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
 
 /// Ground-frame position of every named point.
 pub fn point_positions(q: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
-    let q_shoulder_flexion = q[0];
-    let q_elbow_flexion = q[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
     let t1 = cos_q_shoulder_flexion * cos_q_elbow_flexion;
     let t2 = sin_q_shoulder_flexion * sin_q_elbow_flexion;
     let t3 = t1 - t2;
@@ -887,14 +872,11 @@ pub fn point_positions(q: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
 
 /// Ground-frame velocity of every named point.
 pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
-    let q_shoulder_flexion = q[0];
-    let q_elbow_flexion = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
     let u_shoulder_flexion = u[0];
     let u_elbow_flexion = u[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
     let t1 = u_shoulder_flexion * 0.3;
     let t2 = cos_q_elbow_flexion * t1;
     let t3 = sin_q_elbow_flexion * t1;
@@ -922,14 +904,11 @@ pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_P
 
 /// Kinetic and potential energy.
 pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
-    let q_shoulder_flexion = q[0];
-    let q_elbow_flexion = q[1];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
     let u_shoulder_flexion = u[0];
     let u_elbow_flexion = u[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
     let t1 = u_shoulder_flexion * 0.3;
     let t2 = cos_q_elbow_flexion * t1;
     let t3 = sin_q_elbow_flexion * t1;
@@ -973,12 +952,9 @@ pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
 
 /// Whole-body centre of mass, ground frame.
 pub fn center_of_mass(q: &[f64; N_Q]) -> [f64; 3] {
-    let q_shoulder_flexion = q[0];
-    let q_elbow_flexion = q[1];
-    let cos_q_shoulder_flexion = q_shoulder_flexion.cos();
-    let sin_q_shoulder_flexion = q_shoulder_flexion.sin();
-    let cos_q_elbow_flexion = q_elbow_flexion.cos();
-    let sin_q_elbow_flexion = q_elbow_flexion.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
     let t1 = cos_q_shoulder_flexion * cos_q_elbow_flexion;
     let t2 = sin_q_shoulder_flexion * sin_q_elbow_flexion;
     let t3 = t1 - t2;

@@ -89,9 +89,9 @@ pub fn forcing(
     tensions: &[f64; N_MUSCLES],
     f: &mut [f64; N_Q],
 ) {
-    let q_theta = q[0];
+    let (sines, _) = runtime::trig::sin_cos([q[0]]);
+    let [sin_q_theta] = sines;
     let tau_theta = tau[0];
-    let sin_q_theta = q_theta.sin();
     let t1 = sin_q_theta * 9.81;
     let t2 = tau_theta - t1;
     f[0] = t2;
@@ -139,12 +139,12 @@ pub fn accelerations_from_kinematics(
     lines: &[[f64; 6]; N_MUSCLE_SEGMENTS],
     udot: &mut [f64; N_Q],
 ) {
-    let q_theta = q[0];
+    let (sines, _) = runtime::trig::sin_cos([q[0]]);
+    let [sin_q_theta] = sines;
     let tau_theta = tau[0];
-    let sin_q_theta = q_theta.sin();
     let t1 = sin_q_theta * 9.81;
     let t2 = tau_theta - t1;
-    let t3 = t2 / 1.01;
+    let t3 = t2 * 0.9900990099009901;
     udot[0] = t3;
 }
 
@@ -193,9 +193,9 @@ pub fn contact_kinematics(
 
 /// Pose of every body frame in the ground frame.
 pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
-    let q_theta = q[0];
-    let cos_q_theta = q_theta.cos();
-    let sin_q_theta = q_theta.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0]]);
+    let [sin_q_theta] = sines;
+    let [cos_q_theta] = cosines;
     let t1 = -sin_q_theta;
     poses[0] = Pose {
         rotation: [
@@ -209,19 +209,19 @@ pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
 
 /// Ground-frame position of every named point.
 pub fn point_positions(q: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
-    let q_theta = q[0];
-    let cos_q_theta = q_theta.cos();
-    let sin_q_theta = q_theta.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0]]);
+    let [sin_q_theta] = sines;
+    let [cos_q_theta] = cosines;
     let t1 = -cos_q_theta;
     out[0] = [sin_q_theta, t1, 0.0];
 }
 
 /// Ground-frame velocity of every named point.
 pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
-    let q_theta = q[0];
+    let (sines, cosines) = runtime::trig::sin_cos([q[0]]);
+    let [sin_q_theta] = sines;
+    let [cos_q_theta] = cosines;
     let u_theta = u[0];
-    let cos_q_theta = q_theta.cos();
-    let sin_q_theta = q_theta.sin();
     let t1 = u_theta * cos_q_theta;
     let t2 = u_theta * sin_q_theta;
     out[0] = [t1, t2, 0.0];
@@ -229,9 +229,9 @@ pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_P
 
 /// Kinetic and potential energy.
 pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
-    let q_theta = q[0];
+    let (_, cosines) = runtime::trig::sin_cos([q[0]]);
+    let [cos_q_theta] = cosines;
     let u_theta = u[0];
-    let cos_q_theta = q_theta.cos();
     let t1 = cos_q_theta * 9.81;
     let t2 = -t1;
     let t3 = u_theta * u_theta;
@@ -247,9 +247,9 @@ pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
 
 /// Whole-body centre of mass, ground frame.
 pub fn center_of_mass(q: &[f64; N_Q]) -> [f64; 3] {
-    let q_theta = q[0];
-    let cos_q_theta = q_theta.cos();
-    let sin_q_theta = q_theta.sin();
+    let (sines, cosines) = runtime::trig::sin_cos([q[0]]);
+    let [sin_q_theta] = sines;
+    let [cos_q_theta] = cosines;
     let t1 = -cos_q_theta;
     [sin_q_theta, t1, 0.0]
 }

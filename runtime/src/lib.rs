@@ -16,4 +16,5 @@ pub mod simulation;
 pub mod solve;
 pub mod stimulation;
 pub mod system;
+pub mod trig;
 pub mod walking;

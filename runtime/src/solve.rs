@@ -60,9 +60,11 @@ pub fn ltdl_factor(m: &mut [f64], n: usize, parents: &[Option<usize>]) -> Result
         if !(pivot > 0.0 && pivot.is_finite()) {
             return Err(SolveError::NonPositivePivot { index: k, pivot });
         }
+        // One reciprocal per pivot and multiplications (as the generated solve does).
+        let inverse_pivot = 1.0 / pivot;
         let mut i_opt = parents[k];
         while let Some(i) = i_opt {
-            let a = m[k * n + i] / pivot;
+            let a = m[k * n + i] * inverse_pivot;
             let mut j_opt = Some(i);
             while let Some(j) = j_opt {
                 m[i * n + j] -= a * m[k * n + j];
@@ -99,9 +101,9 @@ pub fn ltdl_solve(m: &[f64], n: usize, parents: &[Option<usize>], x: &mut [f64])
             j_opt = parents[j];
         }
     }
-    // D z = y.
+    // D z = y, by the reciprocals (as `ltdl_factor` and the generated solve use them).
     for (i, xi) in x.iter_mut().enumerate() {
-        *xi /= m[i * n + i];
+        *xi *= 1.0 / m[i * n + i];
     }
     // L x = z, from the root down.
     for i in 0..n {

@@ -172,8 +172,35 @@ pub fn straight_line_given(
     let mut statements = Vec::new();
     let mut operations = 0;
     let mut counter = 0usize;
+    operations += trig_batch(
+        graph,
+        &live,
+        &is_given,
+        bindings,
+        &mut names,
+        &mut statements,
+    );
+    let batch_ready = statements.len();
+    // The variables something other than the batch reads (the roots, or an operand of an
+    // operation it does not compute): only those get a local.
+    let mut read_elsewhere = vec![false; n];
+    for r in roots {
+        read_elsewhere[r.index()] = true;
+    }
+    for i in (0..n).filter(|&i| live[i] && names[i].is_none() && !is_given[i]) {
+        if let Some(o) = op(graph, Id::from_index(i)) {
+            for c in operands(o).into_iter().flatten() {
+                read_elsewhere[c.index()] = true;
+            }
+        }
+    }
     for i in 0..n {
         if !live[i] {
+            continue;
+        }
+        if names[i].is_some() {
+            // Computed by the trigonometry batch at the top.
+            ready[i] = batch_ready;
             continue;
         }
         let id = Id::from_index(i);
@@ -182,6 +209,7 @@ pub fn straight_line_given(
                 names[i] = Some(float(f64::from_bits(bits)));
                 continue;
             }
+            Node::Var(_) if !read_elsewhere[i] => continue,
             Node::Var(v) => {
                 let local = ident(&bindings.local_name(v));
                 let read = bindings.read(v);
@@ -264,6 +292,90 @@ pub fn straight_line_given(
         ready,
         operations,
     }
+}
+
+/// An angle variable of the trigonometry batch with its sine and cosine nodes, where needed.
+type Angle = (Var, Option<Id>, Option<Id>);
+
+/// The sines and cosines of input variables that the computation needs, all in one call of
+/// `runtime::trig::sin_cos` at the top of the function (vectorised, instead of one libm call
+/// each), named as [`trig_name`] names them:
+///
+/// ```text
+/// let (sines, cosines) = runtime::trig::sin_cos([q[3], q[4]]);
+/// let [sin_q_pelvis_tilt, sin_q_pelvis_list] = sines;
+/// let [cos_q_pelvis_tilt, _] = cosines;
+/// ```
+///
+/// Fills `names` for the nodes it computes; returns their number (operations, as each
+/// `sin` or `cos` counted before).
+fn trig_batch(
+    graph: &Graph,
+    live: &[bool],
+    is_given: &[bool],
+    bindings: &dyn Bindings,
+    names: &mut [Option<TokenStream>],
+    statements: &mut Vec<TokenStream>,
+) -> usize {
+    // Per angle variable, in order of first use: its sine and cosine nodes, where needed.
+    let mut angles: Vec<Angle> = Vec::new();
+    for i in (0..graph.len()).filter(|&i| live[i] && !is_given[i]) {
+        let id = Id::from_index(i);
+        let (is_sin, a) = match graph.node(id) {
+            Node::Sin(a) => (true, a),
+            Node::Cos(a) => (false, a),
+            _ => continue,
+        };
+        let Some(v) = graph.as_var(a) else { continue };
+        let slot = match angles.iter().position(|e| e.0 == v) {
+            Some(p) => p,
+            None => {
+                angles.push((v, None, None));
+                angles.len() - 1
+            }
+        };
+        if is_sin {
+            angles[slot].1 = Some(id);
+        } else {
+            angles[slot].2 = Some(id);
+        }
+    }
+    if angles.is_empty() {
+        return 0;
+    }
+    let mut count = 0;
+    // `[sin_q_a, _, sin_q_c]`, or `None` when none of that kind is needed.
+    let mut pattern = |pick: fn(&Angle) -> Option<Id>| {
+        let mut any = false;
+        let names_here: Vec<TokenStream> = angles
+            .iter()
+            .map(|e| match pick(e) {
+                Some(id) => {
+                    let local = ident(&trig_name(graph, id, bindings).unwrap_or_default());
+                    names[id.index()] = Some(quote!(#local));
+                    count += 1;
+                    any = true;
+                    quote!(#local)
+                }
+                None => quote!(_),
+            })
+            .collect();
+        any.then(|| quote!([#(#names_here),*]))
+    };
+    let (sines, cosines) = (pattern(|e| e.1), pattern(|e| e.2));
+    let reads = angles.iter().map(|e| bindings.read(e.0));
+    let bind = |p: &Option<TokenStream>, name: TokenStream| match p {
+        Some(_) => name,
+        None => quote!(_),
+    };
+    let (sin_local, cos_local) = (bind(&sines, quote!(sines)), bind(&cosines, quote!(cosines)));
+    statements.push(quote!(let (#sin_local, #cos_local) = runtime::trig::sin_cos([#(#reads),*]);));
+    for (p, local) in [(sines, sin_local), (cosines, cos_local)] {
+        if let Some(p) = p {
+            statements.push(quote!(let #p = #local;));
+        }
+    }
+    count
 }
 
 /// `sin_q_hip_flexion_r` for the sine of an input variable (likewise `cos_`), else `None`.

@@ -18,11 +18,14 @@ pub fn accelerations(
     let n = forcing.len();
     let mut m = mass_matrix.to_vec();
     // Factor: M = Lᵀ D L, from the leaves up.
+    // One reciprocal per pivot, reused by the factor's row and by `D z = y`: multiplications
+    // instead of divisions.
+    let one = g.one();
     for k in (0..n).rev() {
-        let pivot = m[k * n + k];
+        let inverse_pivot = g.div(one, m[k * n + k]);
         let mut i_opt = parents[k];
         while let Some(i) = i_opt {
-            let a = g.div(m[k * n + i], pivot);
+            let a = g.mul(m[k * n + i], inverse_pivot);
             let mut j_opt = Some(i);
             while let Some(j) = j_opt {
                 let p = g.mul(a, m[k * n + j]);
@@ -44,9 +47,10 @@ pub fn accelerations(
             j_opt = parents[j];
         }
     }
-    // D z = y.
+    // D z = y (the same reciprocal nodes as in the factor).
     for (i, xi) in x.iter_mut().enumerate() {
-        *xi = g.div(*xi, m[i * n + i]);
+        let inverse_pivot = g.div(one, m[i * n + i]);
+        *xi = g.mul(*xi, inverse_pivot);
     }
     // L u' = z.
     for i in 0..n {
