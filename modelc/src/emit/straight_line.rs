@@ -394,3 +394,92 @@ fn trig_name(graph: &Graph, id: Id, bindings: &dyn Bindings) -> Option<String> {
 pub fn ident(name: &str) -> Ident {
     syn::parse_str::<Ident>(name).unwrap_or_else(|_| Ident::new_raw(name, Span::call_site()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reads variable `v` as `q[v]` and names it `q_<name>`.
+    struct Q<'g>(&'g Graph);
+
+    impl Bindings for Q<'_> {
+        fn read(&self, v: Var) -> TokenStream {
+            let i = Literal::usize_unsuffixed(v.0 as usize);
+            quote!(q[#i])
+        }
+        fn local_name(&self, v: Var) -> String {
+            format!("q_{}", self.0.var_name(v))
+        }
+    }
+
+    fn emitted(graph: &Graph, roots: &[Id]) -> (String, StraightLine) {
+        let sl = straight_line(graph, roots, &Q(graph));
+        let text = sl
+            .statements
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .join("\n");
+        (text, sl)
+    }
+
+    #[test]
+    fn the_angles_trigonometry_is_one_batch_at_the_top() {
+        let mut g = Graph::new();
+        let (a, b, c) = (g.var("a"), g.var("b"), g.var("c"));
+        // sin a · cos b + cos a, and sin(c + 1): a compound argument stays a scalar call.
+        let (sa, cb, ca) = (g.sin(a), g.cos(b), g.cos(a));
+        let p = g.mul(sa, cb);
+        let r0 = g.add(p, ca);
+        let one = g.one();
+        let c1 = g.add(c, one);
+        let r1 = g.sin(c1);
+        let (text, sl) = emitted(&g, &[r0, r1]);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines[0],
+            "let (sines , cosines) = runtime :: trig :: sin_cos ([q [0] , q [1]]) ;"
+        );
+        assert_eq!(lines[1], "let [sin_q_a , _] = sines ;");
+        assert_eq!(lines[2], "let [cos_q_a , cos_q_b] = cosines ;");
+        // a and b are read only by the batch: no locals for them; c is read by the sum.
+        assert!(!text.contains("let q_a"), "{text}");
+        assert!(!text.contains("let q_b"), "{text}");
+        assert!(text.contains("let q_c = q [2] ;"), "{text}");
+        assert!(text.contains(". sin ()"), "the compound argument: {text}");
+        assert_eq!(text.matches("sin_cos").count(), 1, "{text}");
+        // Each sine and cosine still counts as one operation (3 batched, the sum, the
+        // product, c + 1 and its sine).
+        assert_eq!(sl.operations, 7);
+        assert_eq!(sl.roots.len(), 2);
+    }
+
+    #[test]
+    fn a_batch_without_sines_binds_only_the_cosines() {
+        let mut g = Graph::new();
+        let a = g.var("a");
+        let r = g.cos(a);
+        let (text, _) = emitted(&g, &[r]);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines,
+            [
+                "let (_ , cosines) = runtime :: trig :: sin_cos ([q [0]]) ;",
+                "let [cos_q_a] = cosines ;",
+            ]
+        );
+    }
+
+    #[test]
+    fn trigonometry_read_from_an_earlier_stage_is_not_recomputed() {
+        let mut g = Graph::new();
+        let a = g.var("a");
+        let (s, c) = (g.sin(a), g.cos(a));
+        let r = g.mul(s, c);
+        let sl = straight_line_given(&g, &[r], &Q(&g), &[s, c], &quote!(shared));
+        let text: String = sl.statements.iter().map(|t| t.to_string() + "\n").collect();
+        assert!(!text.contains("sin_cos"), "{text}");
+        assert!(text.contains("let sin_q_a = shared [0] ;"), "{text}");
+        assert!(text.contains("let cos_q_a = shared [1] ;"), "{text}");
+    }
+}
