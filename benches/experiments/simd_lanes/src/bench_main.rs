@@ -92,6 +92,49 @@ fn main() {
     );
     assert!(same, "the lanes differ from the scalar code");
 
+    // The second stage, from the first stage's outputs, with tensions and point forces.
+    let tau: Vec<[f64; 24]> = (0..LANES)
+        .map(|l| std::array::from_fn(|i| ((i * 3 + l) as f64 * 0.41).sin() * 10.0))
+        .collect();
+    let tensions: Vec<[f64; 90]> = (0..LANES)
+        .map(|l| std::array::from_fn(|i| 100.0 + ((i + 7 * l) as f64).cos() * 50.0))
+        .collect();
+    let forces: Vec<[[f64; 3]; 10]> = (0..LANES)
+        .map(|l| std::array::from_fn(|i| [((i + l) as f64).sin(), 300.0 + i as f64, 0.5]))
+        .collect();
+    let mut udot = vec![[0.0f64; 24]; LANES];
+    let second = |out: &[Out], udot: &mut [[f64; 24]]| {
+        for (l, o) in out.iter().enumerate() {
+            g::accelerations_from_kinematics(
+                black_box(&o.shared),
+                &q[l],
+                &u[l],
+                &tau[l],
+                &forces[l],
+                &tensions[l],
+                &o.lines,
+                &mut udot[l],
+            );
+        }
+    };
+    second(&out, &mut udot);
+    let tau4 = pack(&tau);
+    let tensions4: [Lanes; 90] =
+        std::array::from_fn(|i| Lanes::from_array(std::array::from_fn(|l| tensions[l][i])));
+    let forces4: [[Lanes; 3]; 10] = std::array::from_fn(|i| {
+        std::array::from_fn(|k| Lanes::from_array(std::array::from_fn(|l| forces[l][i][k])))
+    });
+    let mut udot4 = [z; 24];
+    kin::accelerations_from_kinematics_lanes(
+        &shared, &q4, &u4, &tau4, &forces4, &tensions4, &lines, &mut udot4,
+    );
+    let same2 = (0..LANES)
+        .all(|l| (0..24).all(|i| udot4[i].to_array()[l].to_bits() == udot[l][i].to_bits()));
+    println!(
+        "{LANES} lanes: every lane bit for bit the scalar accelerations_from_kinematics: {same2}"
+    );
+    assert!(same2, "the lanes differ from the scalar code");
+
     let n = 200_000;
     for _ in 0..5 {
         let t = Instant::now();
@@ -117,6 +160,32 @@ fn main() {
         let b = t.elapsed().as_nanos() as f64 / n as f64;
         println!(
             "{LANES} scalar `kinematics` {a:.0} ns ({:.0} each), one {LANES}-lane call {b:.0} ns: {:.2}x the throughput",
+            a / LANES as f64,
+            a / b
+        );
+        let t = Instant::now();
+        for _ in 0..n {
+            second(&out, &mut udot);
+            black_box(&udot);
+        }
+        let a = t.elapsed().as_nanos() as f64 / n as f64;
+        let t = Instant::now();
+        for _ in 0..n {
+            kin::accelerations_from_kinematics_lanes(
+                black_box(&shared),
+                &q4,
+                &u4,
+                &tau4,
+                &forces4,
+                &tensions4,
+                &lines,
+                &mut udot4,
+            );
+            black_box(&udot4);
+        }
+        let b = t.elapsed().as_nanos() as f64 / n as f64;
+        println!(
+            "{LANES} scalar `accelerations_from_kinematics` {a:.0} ns ({:.0} each), one {LANES}-lane call {b:.0} ns: {:.2}x the throughput",
             a / LANES as f64,
             a / b
         );
