@@ -99,8 +99,9 @@ impl StimulationProfile {
         }
     }
 
-    /// The profile with its per-profile work done once ([`PreparedProfile`]): every branch
-    /// of [`StimulationProfile::stim`] that does not depend on `t`.
+    /// The profile with its per-profile work done once ([`PreparedProfile`]): the period
+    /// check, the amplitude clamp and the choice of constant, ramped or rectangular pulse,
+    /// none of which depends on `t`.
     pub fn prepared(&self) -> PreparedProfile {
         if !self.period.is_finite() || self.period <= 0.0 {
             return PreparedProfile::Off;
@@ -114,18 +115,13 @@ impl StimulationProfile {
         if duration >= self.period {
             return PreparedProfile::Constant(amplitude);
         }
-        let ramp = if self.ramp > 0.0 {
-            self.ramp.min(0.5 * self.period)
-        } else {
-            0.0
-        };
-        if ramp > 0.0 {
+        if self.ramp > 0.0 {
             return PreparedProfile::Ramped {
                 onset: self.onset,
                 period: self.period,
                 duration,
                 amplitude,
-                ramp,
+                ramp: self.ramp.min(0.5 * self.period),
             };
         }
         PreparedProfile::Pulse {

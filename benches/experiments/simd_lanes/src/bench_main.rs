@@ -135,16 +135,12 @@ fn main() {
     );
     assert!(same2, "the lanes differ from the scalar code");
 
-    let n = 200_000;
     for _ in 0..5 {
-        let t = Instant::now();
-        for _ in 0..n {
+        let scalar_ns = per_call(|| {
             scalar(&mut out);
             black_box(&out);
-        }
-        let a = t.elapsed().as_nanos() as f64 / n as f64;
-        let t = Instant::now();
-        for _ in 0..n {
+        });
+        let lanes_ns = per_call(|| {
             kin::kinematics_lanes(
                 black_box(&q4),
                 black_box(&u4),
@@ -156,21 +152,13 @@ fn main() {
                 &mut shared,
             );
             black_box(&length);
-        }
-        let b = t.elapsed().as_nanos() as f64 / n as f64;
-        println!(
-            "{LANES} scalar `kinematics` {a:.0} ns ({:.0} each), one {LANES}-lane call {b:.0} ns: {:.2}x the throughput",
-            a / LANES as f64,
-            a / b
-        );
-        let t = Instant::now();
-        for _ in 0..n {
+        });
+        report("kinematics", scalar_ns, lanes_ns);
+        let scalar_ns = per_call(|| {
             second(&out, &mut udot);
             black_box(&udot);
-        }
-        let a = t.elapsed().as_nanos() as f64 / n as f64;
-        let t = Instant::now();
-        for _ in 0..n {
+        });
+        let lanes_ns = per_call(|| {
             kin::accelerations_from_kinematics_lanes(
                 black_box(&shared),
                 &q4,
@@ -182,12 +170,26 @@ fn main() {
                 &mut udot4,
             );
             black_box(&udot4);
-        }
-        let b = t.elapsed().as_nanos() as f64 / n as f64;
-        println!(
-            "{LANES} scalar `accelerations_from_kinematics` {a:.0} ns ({:.0} each), one {LANES}-lane call {b:.0} ns: {:.2}x the throughput",
-            a / LANES as f64,
-            a / b
-        );
+        });
+        report("accelerations_from_kinematics", scalar_ns, lanes_ns);
     }
+}
+
+/// Mean wall time of `f` over 200 000 calls (ns).
+fn per_call(mut f: impl FnMut()) -> f64 {
+    let n = 200_000;
+    let t = Instant::now();
+    for _ in 0..n {
+        f();
+    }
+    t.elapsed().as_nanos() as f64 / n as f64
+}
+
+/// One line: `LANES` scalar calls of `stage` against one lane call.
+fn report(stage: &str, scalar_ns: f64, lanes_ns: f64) {
+    println!(
+        "{LANES} scalar `{stage}` {scalar_ns:.0} ns ({:.0} each), one {LANES}-lane call {lanes_ns:.0} ns: {:.2}x the throughput",
+        scalar_ns / LANES as f64,
+        scalar_ns / lanes_ns
+    );
 }

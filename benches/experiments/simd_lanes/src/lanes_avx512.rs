@@ -3,7 +3,7 @@
 //! every lane computes bit for bit what the scalar function computes for its candidate.
 #![allow(clippy::all)]
 use std::arch::x86_64::*;
-use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::ops::Neg;
 
 /// Candidates per register.
 pub const LANES: usize = 8;
@@ -11,12 +11,6 @@ pub const LANES: usize = 8;
 /// 8 lanes of f64 in one AVX-512 register, one lane per candidate simulation.
 #[derive(Clone, Copy, Debug)]
 pub struct Lanes(pub __m512d);
-
-impl Default for Lanes {
-    fn default() -> Lanes {
-        Lanes::splat(0.0)
-    }
-}
 
 impl Lanes {
     #[inline(always)]
@@ -39,21 +33,9 @@ impl Lanes {
     }
 }
 
-macro_rules! op {
-    ($tr:ident, $f:ident, $intr:ident) => {
-        impl $tr for Lanes {
-            type Output = Lanes;
-            #[inline(always)]
-            fn $f(self, b: Lanes) -> Lanes {
-                unsafe { Lanes($intr(self.0, b.0)) }
-            }
-        }
-    };
-}
-op!(Add, add, _mm512_add_pd);
-op!(Sub, sub, _mm512_sub_pd);
-op!(Mul, mul, _mm512_mul_pd);
-op!(Div, div, _mm512_div_pd);
+include!("lanes_common.rs");
+
+binary_ops!(_mm512_add_pd, _mm512_sub_pd, _mm512_mul_pd, _mm512_div_pd);
 
 impl Neg for Lanes {
     type Output = Lanes;
@@ -75,23 +57,4 @@ pub fn in_range(x: Lanes, lo: Lanes, hi: Lanes) -> Lanes {
         let b = _mm512_cmp_pd_mask::<_CMP_LE_OQ>(x.0, hi.0);
         Lanes(_mm512_maskz_mov_pd(a & b, _mm512_set1_pd(1.0)))
     }
-}
-
-#[inline(always)]
-pub fn sin_cos_lanes<const N: usize>(x: [Lanes; N]) -> ([Lanes; N], [Lanes; N]) {
-    let xa: [[f64; LANES]; N] = std::array::from_fn(|i| x[i].to_array());
-    let mut s = [[0.0; LANES]; N];
-    let mut c = [[0.0; LANES]; N];
-    for lane in 0..LANES {
-        let xs: [f64; N] = std::array::from_fn(|i| xa[i][lane]);
-        let (ls, lc) = runtime::trig::sin_cos(xs);
-        for i in 0..N {
-            s[i][lane] = ls[i];
-            c[i][lane] = lc[i];
-        }
-    }
-    (
-        std::array::from_fn(|i| Lanes::from_array(s[i])),
-        std::array::from_fn(|i| Lanes::from_array(c[i])),
-    )
 }
