@@ -11,10 +11,12 @@
 //! Parameters in appendix F's units: [`MuscleParams::from_appendix_f`].
 
 pub mod activation;
+pub mod batch;
 pub mod energy;
 pub mod hill;
 
 pub use activation::{activation_rate, ACTIVATION_MIN, T_ACT, T_DEACT};
+pub use batch::MuscleBatch;
 pub use energy::{energy_mass, muscle_power, EnergyParams, MusclePower};
 pub use hill::{
     contraction, contraction_at, contraction_velocity, isometric_fibre_length,

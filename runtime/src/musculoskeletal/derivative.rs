@@ -3,7 +3,7 @@
 
 use crate::contact::{contact_force, ContactParams};
 use crate::integrate::{Ode, OdeError};
-use crate::muscle::{evaluate_at, MuscleOutput, MuscleParams, MuscleState};
+use crate::muscle::{MuscleBatch, MuscleOutput};
 use crate::system::{Line, System};
 use model_ir::tree::Vec3;
 
@@ -85,7 +85,7 @@ impl Outputs {
 /// 1. `STIM(t)` from the stimulation source;
 /// 2. musculotendon lengths and speeds, the path segments' lines of action and the contact
 ///    points' positions and velocities, in one pass ([`System::kinematics`]);
-/// 3. per muscle, [`evaluate`]: activation rate (5.5), `dL_CE/dt` and tendon force (5.6 to
+/// 3. per muscle, [`crate::muscle::evaluate`] (all muscles at once, [`MuscleBatch`]): activation rate (5.5), `dL_CE/dt` and tendon force (5.6 to
 ///    5.11); the activation and `L_CE` are used as the integrator gives them (the muscle code
 ///    clamps the active state to `[ACTIVATION_MIN, 1]` where it divides by it);
 /// 4. the Anderson ground reaction force of each contact point
@@ -106,9 +106,8 @@ impl Outputs {
 pub struct MusculoskeletalOde<'a> {
     sys: &'a dyn System,
     layout: StateLayout,
-    params: &'a [MuscleParams],
-    /// `cos α` of every muscle, computed once.
-    cos_pennation: Vec<f64>,
+    /// The muscles' parameters, laid out for evaluation in blocks ([`MuscleBatch`]).
+    muscles: MuscleBatch,
     stimulation: Box<dyn Stimulation + Send + 'a>,
     /// Ground contact constants (default: the thesis's).
     pub contact: ContactParams,
@@ -142,12 +141,7 @@ impl<'a> MusculoskeletalOde<'a> {
         MusculoskeletalOde {
             sys,
             layout,
-            params: sys.muscle_params(),
-            cos_pennation: sys
-                .muscle_params()
-                .iter()
-                .map(|p| p.pennation.cos())
-                .collect(),
+            muscles: MuscleBatch::new(sys.muscle_params()),
             stimulation,
             contact: ContactParams::default(),
             support: Support::default(),
@@ -188,13 +182,15 @@ impl<'a> MusculoskeletalOde<'a> {
     }
 
     /// For the Jacobian approximation ([`super::jacobian`]): the last evaluation's outputs,
-    /// the Jacobian storage, the support and the muscles' `cos α`.
-    pub(super) fn jacobian_parts(&mut self) -> (&Outputs, &mut StiffJacobian, &Support, &[f64]) {
+    /// the Jacobian storage, the support and the muscles.
+    pub(super) fn jacobian_parts(
+        &mut self,
+    ) -> (&Outputs, &mut StiffJacobian, &Support, &MuscleBatch) {
         (
             &self.outputs,
             &mut self.jacobian,
             &self.support,
-            &self.cos_pennation,
+            &self.muscles,
         )
     }
 
@@ -240,19 +236,14 @@ impl<'a> MusculoskeletalOde<'a> {
         );
         let (dq_du, rest) = dxdt.split_at_mut(2 * n);
         let (d_activation, d_l_ce) = rest.split_at_mut(layout.n_muscle);
-        for i in 0..layout.n_muscle {
-            let muscle_state = MuscleState {
-                activation: state.activation[i],
-                l_ce: state.l_ce[i],
-            };
-            let o = evaluate_at(
-                &self.params[i],
-                self.cos_pennation[i],
-                &muscle_state,
-                out.stim[i],
-                out.mtu_length[i],
-            );
-            out.muscles[i] = o;
+        self.muscles.evaluate(
+            &out.stim,
+            state.activation,
+            state.l_ce,
+            &out.mtu_length,
+            &mut out.muscles,
+        );
+        for (i, o) in out.muscles.iter().enumerate() {
             out.tensions[i] = o.tendon_force();
             d_activation[i] = o.activation_rate;
             d_l_ce[i] = o.l_ce_rate();

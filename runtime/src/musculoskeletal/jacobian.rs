@@ -44,7 +44,7 @@
 use crate::contact::anderson::{damping_coefficient, vertical_force, EXPONENT_CAP};
 use crate::contact::ContactParams;
 use crate::integrate::{LinearlyImplicitOde, OdeError};
-use crate::muscle::{activation_rate, contraction_at, MuscleParams};
+use crate::muscle::{activation_rate, MuscleParams};
 use crate::system::Line;
 use model_ir::tree::Vec3;
 
@@ -79,6 +79,10 @@ pub(super) struct StiffJacobian {
     d_force_d_l_ce: Vec<f64>,
     /// `∂F_SEE/∂L_MTU` per muscle (N/m): the tendon spring.
     d_force_d_mtu: Vec<f64>,
+    /// The forward differences' step per muscle (m), and the CE and MTU lengths moved by it.
+    probe_step: Vec<f64>,
+    moved_l_ce: Vec<f64>,
+    moved_l_mtu: Vec<f64>,
     /// Moment arms `R = −∂L_MTU/∂q`, row-major `n_muscle × n_q`, and per muscle the
     /// coordinates with a non-negligible arm.
     arms: Vec<f64>,
@@ -127,6 +131,9 @@ impl StiffJacobian {
             d_rate_d_mtu: vec![0.0; n_muscle],
             d_force_d_l_ce: vec![0.0; n_muscle],
             d_force_d_mtu: vec![0.0; n_muscle],
+            probe_step: vec![0.0; n_muscle],
+            moved_l_ce: vec![0.0; n_muscle],
+            moved_l_mtu: vec![0.0; n_muscle],
             arms: vec![0.0; n_muscle * n],
             crossed: vec![Vec::with_capacity(n); n_muscle],
             arm_entries: Vec::with_capacity(n_muscle * n),
@@ -349,10 +356,12 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         let state = layout.split(x);
         let params: &[MuscleParams] = sys.muscle_params();
         let contact = self.contact;
-        let (outputs, jac, support, cos_pennation) = self.jacobian_parts();
+        let (outputs, jac, support, muscles) = self.jacobian_parts();
         let jac = &mut *jac;
 
-        // Muscle derivatives, by forward differences around the last evaluation (at x).
+        // Muscle derivatives, by forward differences around the last evaluation (at x): the
+        // contraction dynamics with each CE length and each MTU length moved, all muscles at
+        // once ([`crate::muscle::MuscleBatch`]).
         let finite = |d: f64| if d.is_finite() { d } else { 0.0 };
         for i in 0..n_m {
             let (a, l_ce, l_mtu) = (state.activation[i], state.l_ce[i], outputs.mtu_length[i]);
@@ -361,13 +370,26 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             let rate = activation_rate(outputs.stim[i], a + da);
             jac.d_activation[i] = finite((rate - base.activation_rate) / da).min(0.0);
             let dl = 1e-7 * params[i].l_ce_opt;
-            let c = contraction_at(&params[i], cos_pennation[i], a, l_ce + dl, l_mtu);
-            jac.d_l_ce[i] = finite((c.v_ce - base.l_ce_rate()) / dl).min(0.0);
-            jac.d_force_d_l_ce[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
-            let c = contraction_at(&params[i], cos_pennation[i], a, l_ce, l_mtu + dl);
+            jac.probe_step[i] = dl;
+            jac.moved_l_ce[i] = l_ce + dl;
+            jac.moved_l_mtu[i] = l_mtu + dl;
+        }
+        muscles.contraction(
+            state.activation,
+            &jac.moved_l_ce,
+            &outputs.mtu_length,
+            |i, c| {
+                let (base, dl) = (&outputs.muscles[i], jac.probe_step[i]);
+                jac.d_l_ce[i] = finite((c.v_ce - base.l_ce_rate()) / dl).min(0.0);
+                jac.d_force_d_l_ce[i] =
+                    finite((c.tendon_force - base.contraction.tendon_force) / dl);
+            },
+        );
+        muscles.contraction(state.activation, state.l_ce, &jac.moved_l_mtu, |i, c| {
+            let (base, dl) = (&outputs.muscles[i], jac.probe_step[i]);
             jac.d_rate_d_mtu[i] = finite((c.v_ce - base.l_ce_rate()) / dl);
             jac.d_force_d_mtu[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
-        }
+        });
 
         // Geometry, when stale: moment arms R = −∂L/∂q (minus the lengthening speeds at unit
         // speeds) and the contact points' velocity Jacobians.
