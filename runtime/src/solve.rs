@@ -180,6 +180,62 @@ pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
     }
 }
 
+/// [`lu_solve`] with the factors of [`lu_factor`] also given by columns
+/// (`lu_columns[j·n + i] = lu[i·n + j]`): the same bits, with the forward substitution taken
+/// column by column so that its inner loop runs in SIMD lanes.
+///
+/// Row `i` of `L y = b` subtracts `Σ_{j<i} L_ij·y_j`, summed in `j` order from −0.0 (as
+/// `Iterator::sum` does in [`lu_solve`]). Here each row keeps its running sum in `sums[i]`
+/// and, as soon as `y_j` is known, every later row adds its term `L_ij·y_j`: the same
+/// additions in the same order per row, but the rows' additions for one `j` are independent of
+/// each other. (The back substitution sums row `i` over `j > i` in increasing `j` while the
+/// `x_j` arrive in decreasing `j`; it stays as in [`lu_solve`].) `sums` is scratch of `n`.
+///
+/// # Panics
+/// If the slices are shorter than `n × n` and `n` (a caller contract).
+pub fn lu_solve_by_columns(
+    lu: &[f64],
+    lu_columns: &[f64],
+    n: usize,
+    pivots: &[usize],
+    b: &mut [f64],
+    sums: &mut [f64],
+) {
+    for (k, &p) in pivots.iter().enumerate() {
+        b.swap(k, p);
+    }
+    let sums = &mut sums[..n];
+    sums.fill(-0.0);
+    for j in 0..n {
+        if j > 0 {
+            b[j] -= sums[j];
+        }
+        let bj = b[j];
+        let column = &lu_columns[j * n + j + 1..(j + 1) * n];
+        for (s, l) in sums[j + 1..].iter_mut().zip(column) {
+            *s += l * bj;
+        }
+    }
+    for i in (0..n).rev() {
+        let row = &lu[i * n..(i + 1) * n];
+        let s: f64 = row[i + 1..]
+            .iter()
+            .zip(&b[i + 1..])
+            .map(|(u, x)| u * x)
+            .sum();
+        b[i] = (b[i] - s) / row[i];
+    }
+}
+
+/// `out = aᵀ` for a square row-major `n × n` matrix `a`.
+pub fn transpose(a: &[f64], n: usize, out: &mut [f64]) {
+    for r in 0..n {
+        for j in 0..n {
+            out[j * n + r] = a[r * n + j];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,5 +254,45 @@ mod tests {
         }
         let mut singular = vec![1.0, 2.0, 2.0, 4.0];
         assert_eq!(lu_factor(&mut singular, 2, &mut p[..2]), Err(1));
+    }
+
+    #[test]
+    fn lu_solve_by_columns_is_lu_solve_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for n in [1, 2, 3, 8, 17, 24, 31] {
+            for trial in 0..20 {
+                // Random entries over many magnitudes, some exact zeros (and negative zeros
+                // on the right-hand side), diagonally weak so that rows get swapped.
+                let mut entry = |zero_every: usize| {
+                    if rng.gen_range(0..zero_every) == 0 {
+                        if rng.gen_bool(0.5) {
+                            0.0
+                        } else {
+                            -0.0
+                        }
+                    } else {
+                        rng.gen_range(-1.0..1.0) * 10f64.powi(rng.gen_range(-6..6))
+                    }
+                };
+                let mut a: Vec<f64> = (0..n * n).map(|_| entry(7)).collect();
+                for i in 0..n {
+                    a[i * n + i] += if trial % 2 == 0 { 1e-3 } else { 10.0 };
+                }
+                let b: Vec<f64> = (0..n).map(|_| entry(4)).collect();
+                let mut pivots = vec![0; n];
+                if lu_factor(&mut a, n, &mut pivots).is_err() {
+                    continue;
+                }
+                let mut columns = vec![0.0; n * n];
+                transpose(&a, n, &mut columns);
+                let (mut x, mut y) = (b.clone(), b.clone());
+                lu_solve(&a, n, &pivots, &mut x);
+                let mut sums = vec![1.0; n + 3];
+                lu_solve_by_columns(&a, &columns, n, &pivots, &mut y, &mut sums);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&x), bits(&y), "n {n} trial {trial}: {x:?} vs {y:?}");
+            }
+        }
     }
 }

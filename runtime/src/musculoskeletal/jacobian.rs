@@ -45,6 +45,7 @@ use crate::contact::anderson::{damping_coefficient, vertical_force, EXPONENT_CAP
 use crate::contact::ContactParams;
 use crate::integrate::{LinearlyImplicitOde, OdeError};
 use crate::muscle::{activation_rate, MuscleParams};
+use crate::solve::{lu_factor, lu_solve_by_columns, transpose};
 use crate::system::Line;
 use model_ir::tree::Vec3;
 
@@ -67,8 +68,15 @@ pub(super) struct StiffJacobian {
     /// `B = cK + Rᵀ diag(−c·F'_MTU − c²·F'_L·g·V'_MTU) R` at the factored shift: what the
     /// right-hand side of the speed block takes from `v_q` (see `solve_shifted`).
     from_q: Vec<f64>,
-    /// Dense LU of the speed block of `I − cW` (see [`LinearlyImplicitOde::solve_shifted`]).
+    /// `M` and `B` transposed (column-major), for the right-hand side's products
+    /// ([`two_products`]).
+    mass_t: Vec<f64>,
+    from_q_t: Vec<f64>,
+    /// Dense LU of the speed block of `I − cW` (see [`LinearlyImplicitOde::solve_shifted`]),
+    /// row-major and by columns, and the solve's scratch.
     lu: Vec<f64>,
+    lu_columns: Vec<f64>,
+    sums: Vec<f64>,
     pivots: Vec<usize>,
     factored_shift: Option<f64>,
     d_activation: Vec<f64>,
@@ -91,6 +99,13 @@ pub(super) struct StiffJacobian {
     /// `arm_entries[arm_offsets[i]..arm_offsets[i + 1]]`.
     arm_entries: Vec<(usize, f64)>,
     arm_offsets: Vec<usize>,
+    /// The same arms by coordinate, as `(muscle, arm)` lists in muscle order, coordinate
+    /// `k`'s at `crossing[crossing_offsets[k]..crossing_offsets[k + 1]]`; and per muscle the
+    /// factor the solve's right-hand side takes its arms with.
+    crossing: Vec<(usize, f64)>,
+    crossing_offsets: Vec<usize>,
+    crossing_next: Vec<usize>,
+    tendon_terms: Vec<f64>,
     /// `1 / (1 − c·∂x'/∂x)` of the muscle states at the factored shift.
     g_l_ce: Vec<f64>,
     g_activation: Vec<f64>,
@@ -123,7 +138,11 @@ impl StiffJacobian {
             damping: vec![0.0; n * n],
             stiffness: vec![0.0; n * n],
             from_q: vec![0.0; n * n],
+            mass_t: vec![0.0; n * n],
+            from_q_t: vec![0.0; n * n],
             lu: vec![0.0; n * n],
+            lu_columns: vec![0.0; n * n],
+            sums: vec![0.0; n],
             pivots: vec![0; n],
             factored_shift: None,
             d_activation: vec![0.0; n_muscle],
@@ -138,6 +157,10 @@ impl StiffJacobian {
             crossed: vec![Vec::with_capacity(n); n_muscle],
             arm_entries: Vec::with_capacity(n_muscle * n),
             arm_offsets: vec![0; n_muscle + 1],
+            crossing: Vec::with_capacity(n_muscle * n),
+            crossing_offsets: vec![0; n + 1],
+            crossing_next: vec![0; n],
+            tendon_terms: vec![0.0; n_muscle],
             g_l_ce: vec![0.0; n_muscle],
             g_activation: vec![0.0; n_muscle],
             coupling: vec![[0.0; 3]; n_muscle],
@@ -442,6 +465,25 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                     .extend(jac.crossed[i].iter().map(|&k| (k, row[k])));
             }
             jac.arm_offsets[n_m] = jac.arm_entries.len();
+            // By coordinate: a counting sort of the entries, muscle order kept.
+            jac.crossing_offsets.fill(0);
+            for &(k, _) in &jac.arm_entries {
+                jac.crossing_offsets[k + 1] += 1;
+            }
+            for k in 0..n {
+                jac.crossing_offsets[k + 1] += jac.crossing_offsets[k];
+            }
+            jac.crossing.clear();
+            jac.crossing.resize(jac.arm_entries.len(), (0, 0.0));
+            let mut next = std::mem::take(&mut jac.crossing_next);
+            next.copy_from_slice(&jac.crossing_offsets[..n]);
+            for i in 0..n_m {
+                for &(k, arm) in &jac.arm_entries[jac.arm_offsets[i]..jac.arm_offsets[i + 1]] {
+                    jac.crossing[next[k]] = (i, arm);
+                    next[k] += 1;
+                }
+            }
+            jac.crossing_next = next;
         }
         if stale && n_contact > 0 {
             // Contact velocity Jacobians: the velocities are linear in u, and a contact point's
@@ -523,6 +565,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         }
 
         sys.mass_matrix(state.q, &mut jac.mass);
+        transpose(&jac.mass, n, &mut jac.mass_t);
         jac.factored_shift = None;
         Ok(())
     }
@@ -575,34 +618,45 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             {
                 *a = m - c * (d + b);
             }
-            crate::solve::lu_factor(&mut jac.lu, n, &mut jac.pivots).map_err(|k| {
+            transpose(&jac.from_q, n, &mut jac.from_q_t);
+            lu_factor(&mut jac.lu, n, &mut jac.pivots).map_err(|k| {
                 OdeError::new(format!(
                     "model `{}`: the implicit step's matrix is singular at coordinate {k}",
                     sys.name()
                 ))
             })?;
+            transpose(&jac.lu, n, &mut jac.lu_columns);
             jac.factored_shift = Some(c);
         }
         let (vq, rest) = v.split_at_mut(n);
         let (vu, rest) = rest.split_at_mut(n);
         let (va, vl) = rest.split_at_mut(n_m);
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        for ((r, m), b) in jac
-            .rhs
+        two_products(&jac.mass_t, vu, &jac.from_q_t, vq, &mut jac.rhs);
+        // + c Rᵀ(F'_L ∘ g ∘ v_L), coordinate by coordinate over the muscles crossing it (in
+        // muscle order, the same sums as muscle by muscle into the coordinates).
+        for ((t, f), v_l) in jac
+            .tendon_terms
             .iter_mut()
-            .zip(jac.mass.chunks_exact(n))
-            .zip(jac.from_q.chunks_exact(n))
+            .zip(&jac.coupling)
+            .zip(vl.iter())
         {
-            *r = dot(m, vu) + dot(b, vq);
+            *t = f[1] * v_l;
         }
-        let offsets = jac.arm_offsets.windows(2);
-        for ((bounds, f), v_l) in offsets.zip(&jac.coupling).zip(vl.iter()) {
-            let coefficient = f[1] * v_l;
-            for &(k, r) in &jac.arm_entries[bounds[0]..bounds[1]] {
-                jac.rhs[k] += r * coefficient;
+        for (k, bounds) in jac.crossing_offsets.windows(2).enumerate() {
+            let mut r = jac.rhs[k];
+            for &(i, arm) in &jac.crossing[bounds[0]..bounds[1]] {
+                r += arm * jac.tendon_terms[i];
             }
+            jac.rhs[k] = r;
         }
-        crate::solve::lu_solve(&jac.lu, n, &jac.pivots, &mut jac.rhs);
+        lu_solve_by_columns(
+            &jac.lu,
+            &jac.lu_columns,
+            n,
+            &jac.pivots,
+            &mut jac.rhs,
+            &mut jac.sums,
+        );
         vu.copy_from_slice(&jac.rhs);
         for (q, u) in vq.iter_mut().zip(vu.iter()) {
             *q += c * u;
@@ -620,10 +674,77 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
     }
 }
 
+/// `out = a·x + b·y` for square `n × n` matrices `a` and `b` given transposed
+/// (`a_t[j·n + r] = a[r][j]`), each row's two sums taken in column order from −0.0, as
+/// `Iterator::sum` takes them (`out[r] = Σ_j a[r][j]·x[j] + Σ_j b[r][j]·y[j]`, the same bits).
+/// Eight rows at a time: the loop over a block's rows has no reduction in it, so it runs in
+/// SIMD lanes where a row's dot product cannot (its order fixes the result).
+fn two_products(a_t: &[f64], x: &[f64], b_t: &[f64], y: &[f64], out: &mut [f64]) {
+    const ROWS: usize = 8;
+    let n = out.len();
+    let mut r0 = 0;
+    while r0 + ROWS <= n {
+        let (mut s, mut t) = ([-0.0; ROWS], [-0.0; ROWS]);
+        for j in 0..n {
+            let a: &[f64; ROWS] = a_t[j * n + r0..j * n + r0 + ROWS].try_into().expect("rows");
+            let b: &[f64; ROWS] = b_t[j * n + r0..j * n + r0 + ROWS].try_into().expect("rows");
+            for l in 0..ROWS {
+                s[l] += a[l] * x[j];
+                t[l] += b[l] * y[j];
+            }
+        }
+        for l in 0..ROWS {
+            out[r0 + l] = s[l] + t[l];
+        }
+        r0 += ROWS;
+    }
+    for r in r0..n {
+        let (mut s, mut t) = (-0.0, -0.0);
+        for j in 0..n {
+            s += a_t[j * n + r] * x[j];
+            t += b_t[j * n + r] * y[j];
+        }
+        out[r] = s + t;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::contact::{contact_force, THESIS};
+
+    #[test]
+    fn two_products_are_the_row_dot_products_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for n in [1, 7, 8, 9, 24, 25] {
+            let mut v = |k: usize| -> Vec<f64> {
+                (0..k)
+                    .map(|i| match i % 13 {
+                        0 => 0.0,
+                        1 => -0.0,
+                        _ => rng.gen_range(-1e3..1e3) * 10f64.powi(rng.gen_range(-8..8)),
+                    })
+                    .collect()
+            };
+            let (a, b, x, y) = (v(n * n), v(n * n), v(n), v(n));
+            let (mut a_t, mut b_t) = (vec![0.0; n * n], vec![0.0; n * n]);
+            transpose(&a, n, &mut a_t);
+            transpose(&b, n, &mut b_t);
+            let mut out = vec![0.0; n];
+            two_products(&a_t, &x, &b_t, &y, &mut out);
+            let dot = |m: &[f64], v: &[f64]| m.iter().zip(v).map(|(p, q)| p * q).sum::<f64>();
+            for r in 0..n {
+                let expected = dot(&a[r * n..(r + 1) * n], &x) + dot(&b[r * n..(r + 1) * n], &y);
+                assert_eq!(out[r].to_bits(), expected.to_bits(), "n {n} row {r}");
+            }
+        }
+        // All-zero products with negative zeros: the sums' sign of zero as Iterator::sum's.
+        let (a_t, x) = (vec![-0.0; 64], vec![1.0; 8]);
+        let mut out = vec![1.0; 8];
+        two_products(&a_t, &x, &a_t, &x, &mut out);
+        assert!(out.iter().all(|o| *o == 0.0 && o.is_sign_negative()));
+    }
 
     #[test]
     fn coloured_probes_recover_a_sparse_linear_map() {
