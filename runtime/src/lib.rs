@@ -7,6 +7,7 @@
 
 pub mod contact;
 pub mod dynamics;
+pub mod exp;
 pub mod integrate;
 pub mod muscle;
 pub mod musculoskeletal;

@@ -24,6 +24,8 @@
 //! tangent line once its exponent exceeds [`EXPONENT_CAP`] (beyond any physical posture:
 //! `exp(30)` times `k` is more than 10¹³ N·m).
 
+use crate::exp::exp;
+
 /// Exponent beyond which each exponential of equation 5.3 continues linearly.
 pub const EXPONENT_CAP: f64 = 30.0;
 
@@ -52,9 +54,23 @@ impl PassiveMoment {
     /// Passive moment (N·m) at coordinate `q` (rad) and coordinate rate `q_dot` (rad/s).
     #[inline]
     pub fn moment(&self, q: f64, q_dot: f64) -> f64 {
-        self.k0
-            + self.k1 * capped_exp(self.k2 * (q - self.theta))
-            + self.k3 * capped_exp(self.k4 * (q - self.phi))
+        let x = self.exponents(q);
+        self.moment_from_exponentials(x, [exp(x[0]), exp(x[1])], q_dot)
+    }
+
+    /// The exponents of the two exponentials of equation 5.3 at coordinate `q`:
+    /// `[k2·(q − θ), k4·(q − φ)]`.
+    #[inline]
+    pub fn exponents(&self, q: f64) -> [f64; 2] {
+        [self.k2 * (q - self.theta), self.k4 * (q - self.phi)]
+    }
+
+    /// [`PassiveMoment::moment`] from the [`PassiveMoment::exponents`] `x` at `q` and their
+    /// exponentials `e` ([`crate::exp::exp`], e.g. a whole model's at once with
+    /// [`crate::exp::exp_in_place`]): the same bits as [`PassiveMoment::moment`].
+    #[inline]
+    pub fn moment_from_exponentials(&self, x: [f64; 2], e: [f64; 2], q_dot: f64) -> f64 {
+        self.k0 + self.k1 * capped_exp(x[0], e[0]) + self.k3 * capped_exp(x[1], e[1])
             - self.damping * q_dot
     }
 
@@ -66,19 +82,22 @@ impl PassiveMoment {
     }
 }
 
-/// `exp(x)` up to [`EXPONENT_CAP`], then its tangent line.
+/// `exp(EXPONENT_CAP)`.
+const EXP_AT_CAP: f64 = exp(EXPONENT_CAP);
+
+/// `exp(x)` up to [`EXPONENT_CAP`], then its tangent line; `e = exp(x)`.
 #[inline]
-fn capped_exp(x: f64) -> f64 {
+fn capped_exp(x: f64, e: f64) -> f64 {
     if x <= EXPONENT_CAP {
-        x.exp()
+        e
     } else {
-        EXPONENT_CAP.exp() * (1.0 + (x - EXPONENT_CAP))
+        EXP_AT_CAP * (1.0 + (x - EXPONENT_CAP))
     }
 }
 
 #[inline]
 fn capped_exp_derivative(x: f64) -> f64 {
-    x.min(EXPONENT_CAP).exp()
+    exp(x.min(EXPONENT_CAP))
 }
 
 impl PassiveMoment {

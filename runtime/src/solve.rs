@@ -180,21 +180,21 @@ pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
     }
 }
 
-/// [`lu_solve`] with the factors of [`lu_factor`] also given by columns
-/// (`lu_columns[j·n + i] = lu[i·n + j]`): the same bits, with the forward substitution taken
-/// column by column so that its inner loop runs in SIMD lanes.
+/// [`lu_solve`] with the factors of [`lu_factor`] given by columns
+/// (`lu_columns[j·n + i] = lu[i·n + j]`), both substitutions taken column by column so that
+/// their inner loops run in SIMD lanes.
 ///
-/// Row `i` of `L y = b` subtracts `Σ_{j<i} L_ij·y_j`, summed in `j` order from −0.0 (as
-/// `Iterator::sum` does in [`lu_solve`]). Here each row keeps its running sum in `sums[i]`
-/// and, as soon as `y_j` is known, every later row adds its term `L_ij·y_j`: the same
-/// additions in the same order per row, but the rows' additions for one `j` are independent of
-/// each other. (The back substitution sums row `i` over `j > i` in increasing `j` while the
-/// `x_j` arrive in decreasing `j`; it stays as in [`lu_solve`].) `sums` is scratch of `n`.
+/// Row `i` of `L y = b` subtracts `Σ_{j<i} L_ij·y_j`. Here each row keeps its running sum in
+/// `sums[i]` and, as soon as `y_j` is known, every later row adds its term `L_ij·y_j`: the
+/// same additions in the same order per row as [`lu_solve`] (from −0.0, as `Iterator::sum`),
+/// so the same `y`; but one `j`'s additions are independent of each other, where a row's dot
+/// product is one chain of dependent additions. `U x = y` likewise, from the last row up: row
+/// `i`'s sum `Σ_{j>i} U_ij·x_j` is then taken in decreasing `j`, so `x` can differ from
+/// [`lu_solve`]'s in the last bits. `sums` is scratch of `n`.
 ///
 /// # Panics
 /// If the slices are shorter than `n × n` and `n` (a caller contract).
 pub fn lu_solve_by_columns(
-    lu: &[f64],
     lu_columns: &[f64],
     n: usize,
     pivots: &[usize],
@@ -216,14 +216,14 @@ pub fn lu_solve_by_columns(
             *s += l * bj;
         }
     }
-    for i in (0..n).rev() {
-        let row = &lu[i * n..(i + 1) * n];
-        let s: f64 = row[i + 1..]
-            .iter()
-            .zip(&b[i + 1..])
-            .map(|(u, x)| u * x)
-            .sum();
-        b[i] = (b[i] - s) / row[i];
+    sums.fill(-0.0);
+    for j in (0..n).rev() {
+        let column = &lu_columns[j * n..j * n + j + 1];
+        let xj = (b[j] - sums[j]) / column[j];
+        b[j] = xj;
+        for (s, u) in sums[..j].iter_mut().zip(column) {
+            *s += u * xj;
+        }
     }
 }
 
@@ -257,9 +257,11 @@ mod tests {
     }
 
     #[test]
-    fn lu_solve_by_columns_is_lu_solve_bit_for_bit() {
+    fn lu_solve_by_columns_agrees_with_lu_solve() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut bits_equal = 0;
+        let mut cases = 0;
         for n in [1, 2, 3, 8, 17, 24, 31] {
             for trial in 0..20 {
                 // Random entries over many magnitudes, some exact zeros (and negative zeros
@@ -279,6 +281,7 @@ mod tests {
                 for i in 0..n {
                     a[i * n + i] += if trial % 2 == 0 { 1e-3 } else { 10.0 };
                 }
+                let original = a.clone();
                 let b: Vec<f64> = (0..n).map(|_| entry(4)).collect();
                 let mut pivots = vec![0; n];
                 if lu_factor(&mut a, n, &mut pivots).is_err() {
@@ -289,10 +292,39 @@ mod tests {
                 let (mut x, mut y) = (b.clone(), b.clone());
                 lu_solve(&a, n, &pivots, &mut x);
                 let mut sums = vec![1.0; n + 3];
-                lu_solve_by_columns(&a, &columns, n, &pivots, &mut y, &mut sums);
-                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&x), bits(&y), "n {n} trial {trial}: {x:?} vs {y:?}");
+                lu_solve_by_columns(&columns, n, &pivots, &mut y, &mut sums);
+                // Both solve the system to rounding: residuals relative to |A|·|x| + |b|.
+                for (label, sol) in [("rows", &x), ("columns", &y)] {
+                    for i in 0..n {
+                        let row = &original[i * n..(i + 1) * n];
+                        let r: f64 = row.iter().zip(sol.iter()).map(|(a, x)| a * x).sum();
+                        let scale: f64 = row
+                            .iter()
+                            .zip(sol.iter())
+                            .map(|(a, x)| (a * x).abs())
+                            .sum::<f64>()
+                            + b[i].abs();
+                        assert!(
+                            (r - b[i]).abs() <= 1e-9 * scale.max(1e-300),
+                            "{label}, n {n} trial {trial} row {i}: residual {} of {scale}",
+                            r - b[i]
+                        );
+                    }
+                }
+                for (p, q) in x.iter().zip(&y) {
+                    assert!(
+                        (p - q).abs() <= 1e-8 * p.abs().max(q.abs()),
+                        "{x:?} vs {y:?}"
+                    );
+                }
+                cases += 1;
+                bits_equal +=
+                    usize::from(x.iter().zip(&y).all(|(p, q)| p.to_bits() == q.to_bits()));
             }
         }
+        assert!(cases > 100, "{cases} cases");
+        // The forward substitution is bit for bit the same; the back substitution's order of
+        // summation differs, and that shows in some results.
+        assert!(bits_equal < cases, "{bits_equal} of {cases} identical");
     }
 }

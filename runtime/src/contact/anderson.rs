@@ -37,6 +37,8 @@
 //! it is the printed per-axis law smoothed; for oblique sliding it limits the resultant, not
 //! each component, to `μ·GRF_y`.
 
+use crate::exp::exp;
+
 /// Exponent beyond which the elastic term of equation 5.12 continues linearly.
 pub const EXPONENT_CAP: f64 = 20.0;
 
@@ -83,14 +85,33 @@ impl Default for ContactParams {
     }
 }
 
+/// `exp(EXPONENT_CAP)`.
+const EXP_AT_CAP: f64 = exp(EXPONENT_CAP);
+
+/// The exponents of equation 5.12's two exponentials at height `y` (m): the elastic term's
+/// `−α2·(y − β1)` and the damping's `α5·(y − β2)`.
+#[inline]
+pub fn exponents(params: &ContactParams, y: f64) -> [f64; 2] {
+    [
+        -params.alpha2 * (y - params.beta1),
+        params.alpha5 * (y - params.beta2),
+    ]
+}
+
 /// Elastic part of equation 5.12, `α1·exp(−α2·(y − β1))` (N), with the linear continuation.
 #[inline]
 pub fn elastic_force(params: &ContactParams, y: f64) -> f64 {
-    let x = -params.alpha2 * (y - params.beta1);
+    let x = exponents(params, y)[0];
+    elastic_from_exponential(params, x, exp(x))
+}
+
+/// [`elastic_force`] from its exponent `x` and `e = exp(x)`.
+#[inline]
+fn elastic_from_exponential(params: &ContactParams, x: f64, e: f64) -> f64 {
     let e = if x <= EXPONENT_CAP {
-        x.exp()
+        e
     } else {
-        EXPONENT_CAP.exp() * (1.0 + (x - EXPONENT_CAP))
+        EXP_AT_CAP * (1.0 + (x - EXPONENT_CAP))
     };
     params.alpha1 * e
 }
@@ -98,16 +119,28 @@ pub fn elastic_force(params: &ContactParams, y: f64) -> f64 {
 /// Damping coefficient of equation 5.12, `α3 / (1 + α4·exp(α5·(y − β2)))` (N·s/m).
 #[inline]
 pub fn damping_coefficient(params: &ContactParams, y: f64) -> f64 {
-    let z = params.alpha5 * (y - params.beta2);
+    damping_from_exponential(params, exp(exponents(params, y)[1]))
+}
+
+/// [`damping_coefficient`] from `ez = exp(α5·(y − β2))`.
+#[inline]
+fn damping_from_exponential(params: &ContactParams, ez: f64) -> f64 {
     // exp overflows to +inf for large z, giving exactly 0: the intended limit.
-    params.alpha3 / (1.0 + params.alpha4 * z.exp())
+    params.alpha3 / (1.0 + params.alpha4 * ez)
 }
 
 /// Vertical ground reaction force `GRF_y` (N) of equation 5.12 at height `y` (m) and vertical
 /// velocity `y_dot` (m/s), clamped at zero.
 #[inline]
 pub fn vertical_force(params: &ContactParams, y: f64, y_dot: f64) -> f64 {
-    let f = elastic_force(params, y) - damping_coefficient(params, y) * y_dot;
+    let x = exponents(params, y);
+    vertical_from_exponentials(params, x, [exp(x[0]), exp(x[1])], y_dot)
+}
+
+#[inline]
+fn vertical_from_exponentials(params: &ContactParams, x: [f64; 2], e: [f64; 2], y_dot: f64) -> f64 {
+    let f = elastic_from_exponential(params, x[0], e[0])
+        - damping_from_exponential(params, e[1]) * y_dot;
     if f > 0.0 {
         f
     } else {
@@ -139,7 +172,21 @@ pub fn friction_force(params: &ContactParams, normal: f64, sliding: [f64; 2]) ->
 /// `velocity` (m/s): `[F_x, GRF_y, F_z]`.
 #[inline]
 pub fn contact_force(position: [f64; 3], velocity: [f64; 3], params: &ContactParams) -> [f64; 3] {
-    let fy = vertical_force(params, position[1], velocity[1]);
+    let x = exponents(params, position[1]);
+    contact_force_from_exponentials(velocity, params, x, [exp(x[0]), exp(x[1])])
+}
+
+/// [`contact_force`] from the point's [`exponents`] `x` at its height and their exponentials
+/// `e` ([`crate::exp::exp`], e.g. all contact points' at once with
+/// [`crate::exp::exp_in_place`]): the same bits as [`contact_force`].
+#[inline]
+pub fn contact_force_from_exponentials(
+    velocity: [f64; 3],
+    params: &ContactParams,
+    x: [f64; 2],
+    e: [f64; 2],
+) -> [f64; 3] {
+    let fy = vertical_from_exponentials(params, x, e, velocity[1]);
     let [fx, fz] = friction_force(params, fy, [velocity[0], velocity[2]]);
     [fx, fy, fz]
 }
@@ -156,7 +203,7 @@ pub fn static_height(params: &ContactParams, load: f64) -> Option<f64> {
         x
     } else {
         // Invert the linear continuation instead.
-        EXPONENT_CAP + (load / params.alpha1 / EXPONENT_CAP.exp() - 1.0)
+        EXPONENT_CAP + (load / params.alpha1 / EXP_AT_CAP - 1.0)
     };
     Some(params.beta1 - x / params.alpha2)
 }

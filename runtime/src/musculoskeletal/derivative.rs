@@ -1,7 +1,8 @@
 //! The full state derivative of a musculoskeletal model: skeleton, muscles, ground contact,
 //! passive joint moments, and optional supports and external generalised forces.
 
-use crate::contact::{contact_force, ContactParams};
+use crate::contact::{anderson, ContactParams};
+use crate::exp::exp_in_place;
 use crate::integrate::{Ode, OdeError};
 use crate::muscle::{MuscleBatch, MuscleOutput};
 use crate::system::{Line, System};
@@ -117,6 +118,10 @@ pub struct MusculoskeletalOde<'a> {
     pub external_tau: Vec<f64>,
     outputs: Outputs,
     point_forces: Vec<Vec3>,
+    /// The exponents of the contact laws (two per point) and of the passive moments (two
+    /// each), and their exponentials.
+    exponents: Vec<f64>,
+    exponentials: Vec<f64>,
     /// The muscle path segments' lines of action, from `kinematics` to `accelerations`.
     lines: Vec<Line>,
     /// What [`System::kinematics`] shares with [`System::accelerations_from_kinematics`].
@@ -138,6 +143,7 @@ impl<'a> MusculoskeletalOde<'a> {
             "model `{}`: one parameter set per muscle",
             sys.name()
         );
+        let n_exponents = 2 * (sys.contact_points().len() + sys.passive_moments().len());
         MusculoskeletalOde {
             sys,
             layout,
@@ -148,6 +154,8 @@ impl<'a> MusculoskeletalOde<'a> {
             external_tau: vec![0.0; n],
             outputs: Outputs::new(sys, layout),
             point_forces: vec![[0.0; 3]; sys.force_points().len()],
+            exponents: vec![0.0; n_exponents],
+            exponentials: vec![0.0; n_exponents],
             lines: vec![[0.0; 6]; sys.muscle_segments()],
             shared: vec![0.0; sys.n_shared()],
             qdot: vec![0.0; n],
@@ -249,13 +257,33 @@ impl<'a> MusculoskeletalOde<'a> {
             d_l_ce[i] = o.l_ce_rate();
         }
 
+        // 4 and 5: the exponentials of the contact and passive-moment laws, all at once
+        // (`exp_in_place`, the same bits as one by one).
+        let contacts = sys.contact_points();
+        let passive = sys.passive_moments();
+        let n_c = contacts.len();
+        for (i, x) in self.exponents[..2 * n_c].chunks_exact_mut(2).enumerate() {
+            x.copy_from_slice(&anderson::exponents(
+                &self.contact,
+                out.contact_positions[i][1],
+            ));
+        }
+        for (x, (k, law)) in self.exponents[2 * n_c..].chunks_exact_mut(2).zip(passive) {
+            x.copy_from_slice(&law.exponents(state.q[*k]));
+        }
+        self.exponentials.copy_from_slice(&self.exponents);
+        exp_in_place(&mut self.exponentials);
+        let (contact_x, passive_x) = self.exponents.split_at(2 * n_c);
+        let (contact_e, passive_e) = self.exponentials.split_at(2 * n_c);
+
         // 4: ground contact.
         self.point_forces.fill([0.0; 3]);
-        for (i, &slot) in sys.contact_points().iter().enumerate() {
-            let f = contact_force(
-                out.contact_positions[i],
+        for (i, &slot) in contacts.iter().enumerate() {
+            let f = anderson::contact_force_from_exponentials(
                 out.contact_velocities[i],
                 &self.contact,
+                [contact_x[2 * i], contact_x[2 * i + 1]],
+                [contact_e[2 * i], contact_e[2 * i + 1]],
             );
             out.contact_forces[i] = f;
             self.point_forces[slot] = f;
@@ -263,8 +291,12 @@ impl<'a> MusculoskeletalOde<'a> {
 
         // 5: generalised forces.
         out.tau.copy_from_slice(&self.external_tau);
-        for (j, (k, law)) in sys.passive_moments().iter().enumerate() {
-            let m = law.moment(state.q[*k], state.u[*k]);
+        for (j, (k, law)) in passive.iter().enumerate() {
+            let m = law.moment_from_exponentials(
+                [passive_x[2 * j], passive_x[2 * j + 1]],
+                [passive_e[2 * j], passive_e[2 * j + 1]],
+                state.u[*k],
+            );
             out.passive_moments[j] = m;
             out.tau[*k] += m;
         }

@@ -43,6 +43,7 @@
 
 use crate::contact::anderson::{damping_coefficient, vertical_force, EXPONENT_CAP};
 use crate::contact::ContactParams;
+use crate::exp::exp;
 use crate::integrate::{LinearlyImplicitOde, OdeError};
 use crate::muscle::{activation_rate, MuscleParams};
 use crate::solve::{lu_factor, lu_solve_by_columns, transpose};
@@ -331,8 +332,8 @@ pub fn contact_derivatives(
     // N = α1·e(x) − c(y)·v_y with x = −α2 (y − β1) (e the capped exponential) and
     // c(y) = α3 / (1 + α4 exp(z)), z = α5 (y − β2).
     let x = -params.alpha2 * (y - params.beta1);
-    let d_elastic = -params.alpha2 * params.alpha1 * x.min(EXPONENT_CAP).exp();
-    let ez = (params.alpha5 * (y - params.beta2)).exp();
+    let d_elastic = -params.alpha2 * params.alpha1 * exp(x.min(EXPONENT_CAP));
+    let ez = exp(params.alpha5 * (y - params.beta2));
     let denominator = 1.0 + params.alpha4 * ez;
     let d_damping =
         -params.alpha3 * params.alpha4 * params.alpha5 * ez / (denominator * denominator);
@@ -649,14 +650,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             }
             jac.rhs[k] = r;
         }
-        lu_solve_by_columns(
-            &jac.lu,
-            &jac.lu_columns,
-            n,
-            &jac.pivots,
-            &mut jac.rhs,
-            &mut jac.sums,
-        );
+        lu_solve_by_columns(&jac.lu_columns, n, &jac.pivots, &mut jac.rhs, &mut jac.sums);
         vu.copy_from_slice(&jac.rhs);
         for (q, u) in vq.iter_mut().zip(vu.iter()) {
             *q += c * u;
