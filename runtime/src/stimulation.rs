@@ -860,12 +860,72 @@ mod prepared_tests {
         assert_eq!(jumps.len(), 4, "an unbounded interval adds nothing");
     }
 
+    /// `STIM(t)` from the module's definition, written without the prepared form: zero at a
+    /// non-finite time or a non-positive or non-finite period; the amplitude clamped to
+    /// `[0, 1]` (NaN to 0); always on when the time on per cycle (`offset − onset` modulo the
+    /// period, or the period if `offset − onset ≥ period`) is the period; otherwise on from the
+    /// onset for `(offset − onset) mod period` per cycle, rectangular, or with smoothstep edges
+    /// `3s² − 2s³` of width `min(ramp, period/2)` starting at the onset and at the offset,
+    /// this cycle's pulse taken with the previous cycle's tail.
+    fn reference(p: StimulationProfile, t: f64) -> f64 {
+        if !t.is_finite() || !p.period.is_finite() || p.period <= 0.0 {
+            return 0.0;
+        }
+        let amplitude = if p.amplitude.is_nan() {
+            0.0
+        } else {
+            p.amplitude.clamp(0.0, 1.0)
+        };
+        let d = p.offset - p.onset;
+        let on_time = if d >= p.period {
+            p.period
+        } else {
+            d.rem_euclid(p.period)
+        };
+        // On for the whole cycle, also when the remainder rounds to the period (an offset
+        // a hair before the onset).
+        if on_time >= p.period {
+            return amplitude;
+        }
+        let since_onset = (t - p.onset).rem_euclid(p.period);
+        if !(p.ramp > 0.0) {
+            return if since_onset < on_time {
+                amplitude
+            } else {
+                0.0
+            };
+        }
+        let width = p.ramp.min(0.5 * p.period);
+        let smooth = |x: f64| {
+            let s = x / width;
+            if s <= 0.0 {
+                0.0
+            } else if s >= 1.0 {
+                1.0
+            } else {
+                s * s * (3.0 - 2.0 * s)
+            }
+        };
+        let one_pulse = |x: f64| smooth(x) * (1.0 - smooth(x - on_time));
+        amplitude * one_pulse(since_onset).max(one_pulse(since_onset + p.period))
+    }
+
+    /// The prepared profile, the profile's own `stim` and [`reference`] agree to the bit.
     fn same(p: StimulationProfile, t: f64) {
-        let (a, b) = (p.prepared().stim(t), p.stim(t));
+        let (a, b, r) = (p.prepared().stim(t), p.stim(t), reference(p, t));
+        let bits = |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
         assert!(
-            a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+            bits(a, b),
             "{p:?} at t = {t:e}: prepared {a:e} against {b:e}"
         );
+        // The profile's `stim` gives 0 at a non-finite time; the prepared form leaves that
+        // to its caller.
+        if t.is_finite() {
+            assert!(
+                bits(b, r),
+                "{p:?} at t = {t:e}: {b:e} against the definition's {r:e}"
+            );
+        }
     }
 
     #[test]
