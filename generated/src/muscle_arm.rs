@@ -3,7 +3,7 @@
 //! Planar two-link arm, three muscles (one with a conditional via point), one contact point
 //!
 //! 2 coordinates, 3 bodies, 1 points (1 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 607 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 752 operations in all.
 #![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
@@ -770,6 +770,220 @@ pub fn muscle_paths(
     let mut velocities = [[0.0; 3]; N_CONTACTS];
     let mut shared = [0.0; N_SHARED];
     kinematics(q, u, length, speed, lines, &mut positions, &mut velocities, &mut shared);
+}
+
+/// Length of [`velocity_basis`]'s `basis`.
+pub const N_VELOCITY_BASIS: usize = 19;
+
+/// What the muscle speeds and contact velocities need of `q` alone, for
+/// [`velocities_from_basis`] at the same `q` and any `u`.
+pub fn velocity_basis(q: &[f64; N_Q], basis: &mut [f64; N_VELOCITY_BASIS]) {
+    let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
+    let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
+    let [cos_q_shoulder_flexion, cos_q_elbow_flexion] = cosines;
+    let q_elbow_flexion = q[1];
+    let t1 = cos_q_shoulder_flexion * cos_q_elbow_flexion;
+    let t2 = sin_q_shoulder_flexion * sin_q_elbow_flexion;
+    let t3 = t1 - t2;
+    let t4 = cos_q_shoulder_flexion * sin_q_elbow_flexion;
+    let t5 = sin_q_shoulder_flexion * cos_q_elbow_flexion;
+    let t6 = t4 + t5;
+    let t7 = sin_q_shoulder_flexion * 0.3;
+    let t8 = cos_q_shoulder_flexion * 0.3;
+    let t9 = 1.5 - t8;
+    let t10 = cos_q_shoulder_flexion * 0.03;
+    let t11 = sin_q_shoulder_flexion * 0.05;
+    let t12 = t10 - t11;
+    let t13 = sin_q_shoulder_flexion * 0.03;
+    let t14 = cos_q_shoulder_flexion * 0.05;
+    let t15 = t13 + t14;
+    let t16 = 1.5 + t15;
+    let t17 = cos_q_shoulder_flexion * 0.035;
+    let t18 = sin_q_shoulder_flexion * 0.28;
+    let t19 = t17 + t18;
+    let t20 = sin_q_shoulder_flexion * 0.035;
+    let t21 = cos_q_shoulder_flexion * 0.28;
+    let t22 = t20 - t21;
+    let t23 = 1.5 + t22;
+    let t24 = t3 * 0.02;
+    let t25 = t6 * 0.04;
+    let t26 = t24 + t25;
+    let t27 = t6 * 0.02;
+    let t28 = t3 * 0.04;
+    let t29 = t27 - t28;
+    let t30 = t7 + t26;
+    let t31 = t9 + t29;
+    let t32 = if 0.5235987755982988 <= q_elbow_flexion
+        && q_elbow_flexion <= 2.9670597283903604
+    {
+        1.0
+    } else {
+        0.0
+    };
+    let t33 = 1.0 - t32;
+    let t34 = t30 - t12;
+    let t35 = t31 - t16;
+    let t36 = t34 * t34;
+    let t37 = t35 * t35;
+    let t38 = t36 + t37;
+    let t39 = t38.sqrt();
+    let t40 = 1.0 / t39;
+    let t41 = t34 * t40;
+    let t42 = t35 * t40;
+    let t43 = t33 * t41;
+    let t44 = t33 * t42;
+    let t45 = t12 * t44;
+    let t46 = t16 * t43;
+    let t47 = t45 - t46;
+    let t48 = t30 - t19;
+    let t49 = t31 - t23;
+    let t50 = t48 * t48;
+    let t51 = t49 * t49;
+    let t52 = t50 + t51;
+    let t53 = t52.sqrt();
+    let t54 = 1.0 / t53;
+    let t55 = t48 * t54;
+    let t56 = t49 * t54;
+    let t57 = t32 * t55;
+    let t58 = t32 * t56;
+    let t59 = t19 * t58;
+    let t60 = t23 * t57;
+    let t61 = t59 - t60;
+    let t62 = t11 - t10;
+    let t63 = 1.5 - t15;
+    let t64 = t3 * 0.025;
+    let t65 = t27 + t64;
+    let t66 = t6 * 0.025;
+    let t67 = t24 - t66;
+    let t68 = t7 - t65;
+    let t69 = t9 + t67;
+    let t70 = t68 - t62;
+    let t71 = t69 - t63;
+    let t72 = t70 * t70;
+    let t73 = t71 * t71;
+    let t74 = t72 + t73;
+    let t75 = t74.sqrt();
+    let t76 = 1.0 / t75;
+    let t77 = t70 * t76;
+    let t78 = t71 * t76;
+    let t79 = t62 * t78;
+    let t80 = t63 * t77;
+    let t81 = t79 - t80;
+    let t82 = sin_q_shoulder_flexion * 0.12;
+    let t83 = t10 + t82;
+    let t84 = cos_q_shoulder_flexion * 0.12;
+    let t85 = t13 - t84;
+    let t86 = 1.5 + t85;
+    let t87 = t83 + (-0.06);
+    let t88 = t86 + (-1.4);
+    let t89 = t87 * t87;
+    let t90 = t88 * t88;
+    let t91 = t89 + t90;
+    let t92 = 0.0001 + t91;
+    let t93 = t92.sqrt();
+    let t94 = 1.0 / t93;
+    let t95 = t87 * t94;
+    let t96 = t88 * t94;
+    let t97 = 0.06 * t96;
+    let t98 = 1.4 * t95;
+    let t99 = t97 - t98;
+    let t100 = t6 * 0.25;
+    let t101 = t3 * 0.25;
+    basis[0] = cos_q_elbow_flexion;
+    basis[1] = sin_q_elbow_flexion;
+    basis[2] = t3;
+    basis[3] = t6;
+    basis[4] = t7;
+    basis[5] = t9;
+    basis[6] = t43;
+    basis[7] = t44;
+    basis[8] = t47;
+    basis[9] = t57;
+    basis[10] = t58;
+    basis[11] = t61;
+    basis[12] = t77;
+    basis[13] = t78;
+    basis[14] = t81;
+    basis[15] = t95;
+    basis[16] = t99;
+    basis[17] = t100;
+    basis[18] = t101;
+}
+
+/// The muscles' lengthening speeds and the contact points' velocities at speeds `u`,
+/// from [`velocity_basis`] at `q`: the same values, bit for bit, as [`kinematics`] at
+/// `(q, u)` (the same arithmetic, with its `q`-only part read from `basis`).
+pub fn velocities_from_basis(
+    basis: &[f64; N_VELOCITY_BASIS],
+    u: &[f64; N_Q],
+    speed: &mut [f64; N_MUSCLES],
+    velocities: &mut [[f64; 3]; N_CONTACTS],
+) {
+    let u_shoulder_flexion = u[0];
+    let u_elbow_flexion = u[1];
+    let cos_q_elbow_flexion = basis[0];
+    let sin_q_elbow_flexion = basis[1];
+    let t1 = u_shoulder_flexion * 0.3;
+    let t2 = cos_q_elbow_flexion * t1;
+    let t3 = sin_q_elbow_flexion * t1;
+    let t4 = u_shoulder_flexion + u_elbow_flexion;
+    let k2 = basis[2];
+    let k3 = basis[3];
+    let k4 = basis[4];
+    let k5 = basis[5];
+    let k6 = basis[6];
+    let k7 = basis[7];
+    let k8 = basis[8];
+    let t5 = u_shoulder_flexion * 1.5;
+    let t6 = t2 * k2;
+    let t7 = t3 * k3;
+    let t8 = t6 + t7;
+    let t9 = t2 * k3;
+    let t10 = t3 * k2;
+    let t11 = t9 - t10;
+    let t12 = t4 * k5;
+    let t13 = t4 * k4;
+    let t14 = t8 + t12;
+    let t15 = t11 - t13;
+    let t16 = t4 - u_shoulder_flexion;
+    let t17 = t14 - t5;
+    let t18 = k6 * t17;
+    let t19 = k7 * t15;
+    let t20 = t18 + t19;
+    let t21 = k8 * t16;
+    let t22 = t20 + t21;
+    let k9 = basis[9];
+    let k10 = basis[10];
+    let k11 = basis[11];
+    let t23 = t17 * k9;
+    let t24 = t15 * k10;
+    let t25 = t23 + t24;
+    let t26 = t16 * k11;
+    let t27 = t25 + t26;
+    let t28 = t22 + t27;
+    let k12 = basis[12];
+    let k13 = basis[13];
+    let k14 = basis[14];
+    let t29 = t17 * k12;
+    let t30 = t15 * k13;
+    let t31 = t29 + t30;
+    let t32 = t16 * k14;
+    let t33 = t31 + t32;
+    let k15 = basis[15];
+    let k16 = basis[16];
+    let t34 = t5 * k15;
+    let t35 = u_shoulder_flexion * k16;
+    let t36 = t34 + t35;
+    let k17 = basis[17];
+    let k18 = basis[18];
+    let t37 = t4 * k18;
+    let t38 = t4 * k17;
+    let t39 = t8 + t37;
+    let t40 = t11 + t38;
+    speed[0] = t28;
+    speed[1] = t33;
+    speed[2] = t36;
+    velocities[0] = [t39, t40, 0.0];
 }
 
 /// Ground-frame position and velocity of every contact point.

@@ -888,7 +888,9 @@ mod prepared_tests {
             return amplitude;
         }
         let since_onset = (t - p.onset).rem_euclid(p.period);
-        if !(p.ramp > 0.0) {
+        // Rectangular unless the ramp is a positive number (NaN included).
+        let ramped = p.ramp > 0.0;
+        if !ramped {
             return if since_onset < on_time {
                 amplitude
             } else {

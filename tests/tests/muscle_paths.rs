@@ -3,8 +3,9 @@
 //! unit tension, from the generated forcing) against finite differences of length, lengthening
 //! speeds against moment arms, via points switching exactly at their range limits, the
 //! segments' lines of action against the path points, and the accelerations along those lines
-//! against the self-contained forcing, and the staged derivative functions (`kinematics`,
-//! `accelerations_from_kinematics`) against the self-contained ones.
+//! against the self-contained forcing, the staged derivative functions (`kinematics`,
+//! `accelerations_from_kinematics`) against the self-contained ones, and the Jacobian probes'
+//! `velocities_from_basis` against `kinematics`.
 
 use integration_tests::{random_state, relative_difference, workspace_root};
 use model_ir::elements::ForceElements;
@@ -442,6 +443,74 @@ fn the_staged_derivative_kinematics_agree_with_the_separate_functions() {
                 let changed = udot.iter().any(|v| !v.is_finite())
                     || relative_difference(&udot, &reference) > 1e-6;
                 assert!(changed, "{}: the shared values are not used", sys.name());
+            }
+        }
+    }
+}
+
+#[test]
+fn velocities_from_the_basis_are_the_kinematics_bit_for_bit() {
+    // The Jacobian's probes: one `velocity_basis` at `q`, then `velocities_from_basis` for
+    // several `u` (unit speeds and random ones) must give the muscle speeds and contact
+    // velocities that `kinematics` gives at `(q, u)`, to the bit; a basis from another `q`
+    // must not.
+    for (sys, tree, _) in muscle_systems() {
+        let n = sys.n_q();
+        let (n_m, n_c) = (sys.muscle_names().len(), sys.contact_points().len());
+        let mut rng = ChaCha8Rng::seed_from_u64(31);
+        let (mut length, mut speed) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+        let (mut positions, mut velocities) = (vec![[0.0; 3]; n_c], vec![[0.0; 3]; n_c]);
+        let mut shared = vec![0.0; sys.n_shared()];
+        let mut basis = vec![0.0; sys.n_velocity_basis()];
+        let (mut probe_speed, mut probe_velocities) = (vec![0.0; n_m], vec![[0.0; 3]; n_c]);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let flat = |v: &[[f64; 3]]| v.iter().flatten().copied().collect::<Vec<f64>>();
+        for trial in 0..10 {
+            let (q, random_u) = random_state(&tree, &mut rng);
+            sys.velocity_basis(&q, &mut basis);
+            for k in 0..=n {
+                let u: Vec<f64> = if k < n {
+                    (0..n).map(|j| if j == k { 1.0 } else { 0.0 }).collect()
+                } else {
+                    random_u.clone()
+                };
+                sys.kinematics(
+                    &q,
+                    &u,
+                    &mut length,
+                    &mut speed,
+                    &mut lines,
+                    &mut positions,
+                    &mut velocities,
+                    &mut shared,
+                );
+                sys.velocities_from_basis(&basis, &u, &mut probe_speed, &mut probe_velocities);
+                assert_eq!(
+                    bits(&probe_speed),
+                    bits(&speed),
+                    "{} speeds, u {k}",
+                    sys.name()
+                );
+                assert_eq!(
+                    bits(&flat(&probe_velocities)),
+                    bits(&flat(&velocities)),
+                    "{} contact velocities, u {k}",
+                    sys.name()
+                );
+            }
+            if trial == 0 && !basis.is_empty() {
+                let (q2, _) = random_state(&tree, &mut rng);
+                sys.velocity_basis(&q2, &mut basis);
+                sys.velocities_from_basis(
+                    &basis,
+                    &random_u,
+                    &mut probe_speed,
+                    &mut probe_velocities,
+                );
+                let moved = relative_difference(&probe_speed, &speed) > 1e-6
+                    || relative_difference(&flat(&probe_velocities), &flat(&velocities)) > 1e-6;
+                assert!(moved, "{}: the basis is not used", sys.name());
             }
         }
     }

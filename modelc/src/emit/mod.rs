@@ -14,7 +14,8 @@ use proc_macro2::Literal;
 use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 use straight_line::{
-    float, ident, shared_frontier, straight_line, straight_line_given, Bindings, StraightLine,
+    float, ident, invariant_frontier, shared_frontier, straight_line, straight_line_given,
+    Bindings, StraightLine,
 };
 
 /// What the header of a generated file says about its origin.
@@ -91,6 +92,17 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let kinematics_and_shared: Vec<Id> = kinematics_roots.iter().chain(&shared).copied().collect();
     let kinematics = section("kinematics", &kinematics_and_shared);
     let shared_kinematics = section("shared_kinematics", &shared);
+    // The Jacobian's probes of the muscle speeds and contact velocities at one `q` and several
+    // unit `u`: the part that does not depend on `u` once (`velocity_basis`), then per probe
+    // only the rest (`velocities_from_basis`), the same arithmetic as `kinematics`.
+    let probe_roots: Vec<Id> = eqs
+        .muscle_speed
+        .iter()
+        .chain(eqs.contact_velocity.iter().flatten())
+        .copied()
+        .collect();
+    let basis = invariant_frontier(&eqs.graph, &probe_roots, &eqs.inputs.u);
+    let velocity_basis = section("velocity_basis", &basis);
     let accelerations = straight_line_given(
         &eqs.graph,
         &eqs.accelerations,
@@ -101,6 +113,10 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     stats
         .operations
         .push(("accelerations_from_kinematics", accelerations.operations));
+    let from_basis = straight_line_given(&eqs.graph, &probe_roots, &names, &basis, &quote!(basis));
+    stats
+        .operations
+        .push(("velocities_from_basis", from_basis.operations));
 
     let (n_bodies, n_points) = (tree.bodies.len(), tree.points.len());
     let (n_bodies_lit, n_points_lit, n_lit) = (int(n_bodies), int(n_points), int(n));
@@ -259,6 +275,23 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             })
             .collect();
         shared_kinematics.interleaved(writes)
+    };
+    let n_basis_lit = int(basis.len());
+    let basis_body = assign_flat(&velocity_basis, quote!(basis));
+    let from_basis_body = {
+        let StraightLine {
+            statements, roots, ..
+        } = &from_basis;
+        let speeds = (0..n_muscles).map(|m| {
+            let (s, i) = (&roots[m], int(m));
+            quote!(speed[#i] = #s;)
+        });
+        let velocities = (0..n_contacts).map(|c| {
+            let v = &roots[n_muscles + 3 * c..n_muscles + 3 * c + 3];
+            let i = int(c);
+            quote!(velocities[#i] = [#(#v),*];)
+        });
+        quote!(#(#statements)* #(#speeds)* #(#velocities)*)
     };
     let contacts_body = {
         let StraightLine {
@@ -419,6 +452,27 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
             let mut velocities = [[0.0; 3]; N_CONTACTS];
             let mut shared = [0.0; N_SHARED];
             kinematics(q, u, length, speed, lines, &mut positions, &mut velocities, &mut shared);
+        }
+
+        /// Length of [`velocity_basis`]'s `basis`.
+        pub const N_VELOCITY_BASIS: usize = #n_basis_lit;
+
+        /// What the muscle speeds and contact velocities need of `q` alone, for
+        /// [`velocities_from_basis`] at the same `q` and any `u`.
+        pub fn velocity_basis(q: &[f64; N_Q], basis: &mut [f64; N_VELOCITY_BASIS]) {
+            #basis_body
+        }
+
+        /// The muscles' lengthening speeds and the contact points' velocities at speeds `u`,
+        /// from [`velocity_basis`] at `q`: the same values, bit for bit, as [`kinematics`] at
+        /// `(q, u)` (the same arithmetic, with its `q`-only part read from `basis`).
+        pub fn velocities_from_basis(
+            basis: &[f64; N_VELOCITY_BASIS],
+            u: &[f64; N_Q],
+            speed: &mut [f64; N_MUSCLES],
+            velocities: &mut [[f64; 3]; N_CONTACTS],
+        ) {
+            #from_basis_body
         }
 
         /// Ground-frame position and velocity of every contact point.

@@ -146,6 +146,53 @@ pub fn shared_frontier(graph: &Graph, first: &[Id], second: &[Id]) -> Vec<Id> {
         .collect()
 }
 
+/// The operations `roots` need that do not depend on the inputs `varying` and that an
+/// operation depending on them reads (or that are roots themselves): computed once and
+/// stored, they leave to a second stage ([`straight_line_given`]) only the part of `roots`
+/// that changes with `varying`. The muscle speeds and contact velocities are linear in the
+/// speeds `u`; the Jacobian probes them at one `q` with several unit `u`, and with this cut
+/// each probe computes only the `u`-dependent arithmetic. In arena order.
+pub fn invariant_frontier(graph: &Graph, roots: &[Id], varying: &[Id]) -> Vec<Id> {
+    let n = graph.len();
+    let live = live_nodes(graph, roots, &[]);
+    // Operands come before the operations that read them (arena order).
+    let mut varies = vec![false; n];
+    for v in varying {
+        varies[v.index()] = true;
+    }
+    for i in 0..n {
+        if let Some(o) = op(graph, Id::from_index(i)) {
+            if operands(o).into_iter().flatten().any(|c| varies[c.index()]) {
+                varies[i] = true;
+            }
+        }
+    }
+    // Operations and the other inputs (`q`); constants are written in place.
+    let invariant = |i: usize| {
+        let id = Id::from_index(i);
+        live[i] && !varies[i] && (op(graph, id).is_some() || graph.as_var(id).is_some())
+    };
+    let mut frontier = vec![false; n];
+    for r in roots {
+        if invariant(r.index()) {
+            frontier[r.index()] = true;
+        }
+    }
+    for i in (0..n).filter(|&i| live[i] && varies[i]) {
+        if let Some(o) = op(graph, Id::from_index(i)) {
+            for c in operands(o).into_iter().flatten() {
+                if invariant(c.index()) {
+                    frontier[c.index()] = true;
+                }
+            }
+        }
+    }
+    (0..n)
+        .filter(|&i| frontier[i])
+        .map(Id::from_index)
+        .collect()
+}
+
 /// Emits the computation of `roots`.
 pub fn straight_line(graph: &Graph, roots: &[Id], bindings: &dyn Bindings) -> StraightLine {
     straight_line_given(graph, roots, bindings, &[], &quote!())
@@ -212,7 +259,14 @@ pub fn straight_line_given(
             Node::Var(_) if !read_elsewhere[i] => continue,
             Node::Var(v) => {
                 let local = ident(&bindings.local_name(v));
-                let read = bindings.read(v);
+                // A given input (see `invariant_frontier`) comes from the store too.
+                let read = match given_slot[i] {
+                    Some(j) => {
+                        let j = Literal::usize_unsuffixed(j);
+                        quote!(#store[#j])
+                    }
+                    None => bindings.read(v),
+                };
                 statements.push(quote!(let #local = #read;));
                 names[i] = Some(quote!(#local));
                 ready[i] = statements.len();

@@ -164,7 +164,7 @@ impl<'a> MusculoskeletalOde<'a> {
                 n,
                 layout.n_muscle,
                 sys.contact_points().len(),
-                sys.muscle_segments(),
+                sys.n_velocity_basis(),
             ),
         }
     }

@@ -33,7 +33,9 @@
 //! contraction dynamics (two contraction evaluations per muscle per step); the moment arms
 //! (minus the lengthening speeds at unit speeds) and the contact Jacobians (contact
 //! velocities at unit speeds) are probed with column colouring (6 and 12 evaluations instead
-//! of 24 for kudo2seg) and refreshed every few steps or when a coordinate has moved. The
+//! of 24 for kudo2seg), each probe computing only the part of the velocities that depends on
+//! the speeds from one [`crate::system::System::velocity_basis`] per refresh, and refreshed
+//! every few steps or when a coordinate has moved. The
 //! solve eliminates `q` and `L_CE` exactly, leaving one dense `n_q × n_q` LU per step. What
 //! `W` leaves out (gravity, Coriolis terms) is integrated explicitly: a W-method keeps its
 //! order for any `W`.
@@ -47,7 +49,6 @@ use crate::exp::exp;
 use crate::integrate::{LinearlyImplicitOde, OdeError};
 use crate::muscle::{activation_rate, MuscleParams};
 use crate::solve::{lu_factor, lu_solve_by_columns, transpose};
-use crate::system::Line;
 use model_ir::tree::Vec3;
 
 use super::derivative::MusculoskeletalOde;
@@ -124,16 +125,15 @@ pub(super) struct StiffJacobian {
     /// Per contact point, the coordinates its velocity depends on.
     support_of: Vec<Vec<usize>>,
     unit: Vec<f64>,
-    positions: Vec<Vec3>,
+    /// [`crate::system::System::velocity_basis`] at the probes' `q`, and a probe's outputs.
+    basis: Vec<f64>,
     velocities: Vec<Vec3>,
-    lengths: Vec<f64>,
     speeds: Vec<f64>,
-    lines: Vec<Line>,
     rhs: Vec<f64>,
 }
 
 impl StiffJacobian {
-    pub(super) fn new(n: usize, n_muscle: usize, n_contact: usize, n_segments: usize) -> Self {
+    pub(super) fn new(n: usize, n_muscle: usize, n_contact: usize, n_basis: usize) -> Self {
         StiffJacobian {
             mass: vec![0.0; n * n],
             damping: vec![0.0; n * n],
@@ -172,11 +172,9 @@ impl StiffJacobian {
             columns: vec![[0.0; 3]; n_contact * n],
             support_of: vec![Vec::with_capacity(n); n_contact],
             unit: vec![0.0; n],
-            positions: vec![[0.0; 3]; n_contact],
+            basis: vec![0.0; n_basis],
             velocities: vec![[0.0; 3]; n_contact],
-            lengths: vec![0.0; n_muscle],
             speeds: vec![0.0; n_muscle],
-            lines: vec![[0.0; 6]; n_segments],
             rhs: vec![0.0; n],
         }
     }
@@ -426,18 +424,15 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             None => true,
             Some(age) => moved || age >= ARM_REFRESH_AGE,
         };
-        let n_contact = jac.positions.len();
+        let n_contact = jac.velocities.len();
+        if stale && (n_m > 0 || n_contact > 0) {
+            sys.velocity_basis(state.q, &mut jac.basis);
+        }
         if stale && n_m > 0 {
             let mut probes = std::mem::take(&mut jac.arm_probes);
             let full = probes.due_for_full_pass();
             probes.run(n, &mut jac.unit, |columns, owners, u| {
-                sys.muscle_paths(
-                    state.q,
-                    u,
-                    &mut jac.lengths,
-                    &mut jac.speeds,
-                    &mut jac.lines,
-                );
+                sys.velocities_from_basis(&jac.basis, u, &mut jac.speeds, &mut jac.velocities);
                 for i in 0..n_m {
                     if let Some(k) = ColumnProbes::owner(columns, owners, i) {
                         jac.arms[i * n + k] = -jac.speeds[i];
@@ -495,7 +490,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                 jac.columns.fill([0.0; 3]);
             }
             probes.run(n, &mut jac.unit, |columns, owners, u| {
-                sys.contact_kinematics(state.q, u, &mut jac.positions, &mut jac.velocities);
+                sys.velocities_from_basis(&jac.basis, u, &mut jac.speeds, &mut jac.velocities);
                 for c in 0..n_contact {
                     if let Some(k) = ColumnProbes::owner(columns, owners, c) {
                         jac.columns[c * n + k] = jac.velocities[c];
