@@ -255,14 +255,17 @@ pub trait System: Sync {
     ) {
         let _ = (q, u, positions, velocities);
     }
-    /// Length of the `basis` of [`System::velocity_basis`].
-    fn n_velocity_basis(&self) -> usize {
-        self.n_q()
+    /// Length of the `basis` of [`System::velocity_basis`] when the model computes its
+    /// velocities from one natively (generated models); `None` (the default) when it does not,
+    /// and the Jacobian's probes call [`System::muscle_paths`] and
+    /// [`System::contact_kinematics`] instead.
+    fn n_velocity_basis(&self) -> Option<usize> {
+        None
     }
     /// What the muscle speeds and the contact velocities need of `q` alone, for
     /// [`System::velocities_from_basis`] at the same `q` and several `u` (the Jacobian's
     /// probes). Generated models store the `q`-only part of their velocity expressions; this
-    /// default stores `q`.
+    /// default stores `q` (`basis` of length `n_q`).
     fn velocity_basis(&self, q: &[f64], basis: &mut [f64]) {
         basis.copy_from_slice(q);
     }
@@ -492,8 +495,8 @@ macro_rules! impl_generated_system {
             fn contact_points(&self) -> &'static [usize] {
                 &CONTACT_POINTS
             }
-            fn n_velocity_basis(&self) -> usize {
-                N_VELOCITY_BASIS
+            fn n_velocity_basis(&self) -> Option<usize> {
+                Some(N_VELOCITY_BASIS)
             }
             fn velocity_basis(&self, q: &[f64], basis: &mut [f64]) {
                 use $crate::system::{fixed, fixed_mut};

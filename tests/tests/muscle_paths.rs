@@ -462,7 +462,10 @@ fn velocities_from_the_basis_are_the_kinematics_bit_for_bit() {
         let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
         let (mut positions, mut velocities) = (vec![[0.0; 3]; n_c], vec![[0.0; 3]; n_c]);
         let mut shared = vec![0.0; sys.n_shared()];
-        let mut basis = vec![0.0; sys.n_velocity_basis()];
+        let n_basis = sys
+            .n_velocity_basis()
+            .unwrap_or_else(|| panic!("{}: generated models have a velocity basis", sys.name()));
+        let mut basis = vec![0.0; n_basis];
         let (mut probe_speed, mut probe_velocities) = (vec![0.0; n_m], vec![[0.0; 3]; n_c]);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         let flat = |v: &[[f64; 3]]| v.iter().flatten().copied().collect::<Vec<f64>>();

@@ -165,6 +165,7 @@ impl<'a> MusculoskeletalOde<'a> {
                 layout.n_muscle,
                 sys.contact_points().len(),
                 sys.n_velocity_basis(),
+                sys.muscle_segments(),
             ),
         }
     }

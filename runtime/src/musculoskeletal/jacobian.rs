@@ -49,6 +49,7 @@ use crate::exp::exp;
 use crate::integrate::{LinearlyImplicitOde, OdeError};
 use crate::muscle::{activation_rate, MuscleParams};
 use crate::solve::{lu_factor, lu_solve_by_columns, transpose};
+use crate::system::Line;
 use model_ir::tree::Vec3;
 
 use super::derivative::MusculoskeletalOde;
@@ -125,15 +126,28 @@ pub(super) struct StiffJacobian {
     /// Per contact point, the coordinates its velocity depends on.
     support_of: Vec<Vec<usize>>,
     unit: Vec<f64>,
-    /// [`crate::system::System::velocity_basis`] at the probes' `q`, and a probe's outputs.
-    basis: Vec<f64>,
+    /// [`crate::system::System::velocity_basis`] at the probes' `q` when the model has one
+    /// (else the probes call `muscle_paths` and `contact_kinematics`, with the buffers below),
+    /// and a probe's outputs.
+    basis: Option<Vec<f64>>,
     velocities: Vec<Vec3>,
     speeds: Vec<f64>,
+    positions: Vec<Vec3>,
+    lengths: Vec<f64>,
+    lines: Vec<Line>,
     rhs: Vec<f64>,
 }
 
 impl StiffJacobian {
-    pub(super) fn new(n: usize, n_muscle: usize, n_contact: usize, n_basis: usize) -> Self {
+    pub(super) fn new(
+        n: usize,
+        n_muscle: usize,
+        n_contact: usize,
+        n_basis: Option<usize>,
+        n_segments: usize,
+    ) -> Self {
+        // The path buffers only where the probes need them (no velocity basis).
+        let without_basis = |k: usize| if n_basis.is_some() { 0 } else { k };
         StiffJacobian {
             mass: vec![0.0; n * n],
             damping: vec![0.0; n * n],
@@ -172,9 +186,12 @@ impl StiffJacobian {
             columns: vec![[0.0; 3]; n_contact * n],
             support_of: vec![Vec::with_capacity(n); n_contact],
             unit: vec![0.0; n],
-            basis: vec![0.0; n_basis],
+            basis: n_basis.map(|k| vec![0.0; k]),
             velocities: vec![[0.0; 3]; n_contact],
             speeds: vec![0.0; n_muscle],
+            positions: vec![[0.0; 3]; without_basis(n_contact)],
+            lengths: vec![0.0; without_basis(n_muscle)],
+            lines: vec![[0.0; 6]; without_basis(n_segments)],
             rhs: vec![0.0; n],
         }
     }
@@ -425,14 +442,25 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             Some(age) => moved || age >= ARM_REFRESH_AGE,
         };
         let n_contact = jac.velocities.len();
-        if stale && (n_m > 0 || n_contact > 0) {
-            sys.velocity_basis(state.q, &mut jac.basis);
+        if let (true, Some(basis)) = (stale && (n_m > 0 || n_contact > 0), &mut jac.basis) {
+            sys.velocity_basis(state.q, basis);
         }
         if stale && n_m > 0 {
             let mut probes = std::mem::take(&mut jac.arm_probes);
             let full = probes.due_for_full_pass();
             probes.run(n, &mut jac.unit, |columns, owners, u| {
-                sys.velocities_from_basis(&jac.basis, u, &mut jac.speeds, &mut jac.velocities);
+                match &jac.basis {
+                    Some(basis) => {
+                        sys.velocities_from_basis(basis, u, &mut jac.speeds, &mut jac.velocities)
+                    }
+                    None => sys.muscle_paths(
+                        state.q,
+                        u,
+                        &mut jac.lengths,
+                        &mut jac.speeds,
+                        &mut jac.lines,
+                    ),
+                }
                 for i in 0..n_m {
                     if let Some(k) = ColumnProbes::owner(columns, owners, i) {
                         jac.arms[i * n + k] = -jac.speeds[i];
@@ -490,7 +518,14 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                 jac.columns.fill([0.0; 3]);
             }
             probes.run(n, &mut jac.unit, |columns, owners, u| {
-                sys.velocities_from_basis(&jac.basis, u, &mut jac.speeds, &mut jac.velocities);
+                match &jac.basis {
+                    Some(basis) => {
+                        sys.velocities_from_basis(basis, u, &mut jac.speeds, &mut jac.velocities)
+                    }
+                    None => {
+                        sys.contact_kinematics(state.q, u, &mut jac.positions, &mut jac.velocities)
+                    }
+                }
                 for c in 0..n_contact {
                     if let Some(k) = ColumnProbes::owner(columns, owners, c) {
                         jac.columns[c * n + k] = jac.velocities[c];
