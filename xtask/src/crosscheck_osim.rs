@@ -227,7 +227,7 @@ pub fn walk_motion(
     }
 }
 
-/// Start `nmsim simulate` on `model` (standing, 30 s), kill it (SIGKILL) at a random moment
+/// Start `nmsim simulate` on `model` (standing, 600 s), kill it (SIGKILL) at a random moment
 /// after its first rows, and check with OpenSim that its `.sto` files hold every whole row and
 /// that the states file's labels are the state variables of the exported `osim`.
 pub fn killed_run(
@@ -252,7 +252,19 @@ pub fn killed_run(
             "0.02",
             "--support",
         ])
-        .args(["--duration", "30", "--no-progress", "--out-dir"])
+        // Long enough to be still running when killed: a standing kudo model simulates at
+        // about 50× real time (more with the support), so 30 s could end within the kill
+        // delay. Rows every 20 ms: OpenSim's StatesTrajectory of every row of the killed run
+        // must fit in memory (at 2 ms, 18 208 rows of kudo1seg's 222 states got the checking
+        // script killed).
+        .args([
+            "--duration",
+            "600",
+            "--output-step",
+            "0.02",
+            "--no-progress",
+            "--out-dir",
+        ])
         .arg(&out)
         .stdout(std::process::Stdio::null())
         .spawn()
