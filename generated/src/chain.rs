@@ -19210,16 +19210,24 @@ pub fn muscle_paths(
 pub const N_VELOCITY_BASIS: usize = 0;
 
 /// What the muscle speeds and contact velocities need of `q` alone, for
-/// [`velocities_from_basis`] at the same `q` and any `u`.
+/// [`muscle_speeds_from_basis`] and [`contact_velocities_from_basis`] at the same `q`
+/// and any `u`.
 pub fn velocity_basis(q: &[f64; N_Q], basis: &mut [f64; N_VELOCITY_BASIS]) {}
 
-/// The muscles' lengthening speeds and the contact points' velocities at speeds `u`,
-/// from [`velocity_basis`] at `q`: the same values, bit for bit, as [`kinematics`] at
-/// `(q, u)` (the same arithmetic, with its `q`-only part read from `basis`).
-pub fn velocities_from_basis(
+/// The muscles' lengthening speeds at speeds `u`, from [`velocity_basis`] at `q`: the
+/// same values, bit for bit, as [`kinematics`] at `(q, u)` (the same arithmetic, with
+/// its `q`-only part read from `basis`).
+pub fn muscle_speeds_from_basis(
     basis: &[f64; N_VELOCITY_BASIS],
     u: &[f64; N_Q],
     speed: &mut [f64; N_MUSCLES],
+) {}
+
+/// The contact points' velocities at speeds `u`, from [`velocity_basis`] at `q`: the
+/// same values, bit for bit, as [`kinematics`] at `(q, u)`.
+pub fn contact_velocities_from_basis(
+    basis: &[f64; N_VELOCITY_BASIS],
+    u: &[f64; N_Q],
     velocities: &mut [[f64; 3]; N_CONTACTS],
 ) {}
 

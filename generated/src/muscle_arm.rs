@@ -3,7 +3,7 @@
 //! Planar two-link arm, three muscles (one with a conditional via point), one contact point
 //!
 //! 2 coordinates, 3 bodies, 1 points (1 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 752 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 762 operations in all.
 #![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
@@ -776,7 +776,8 @@ pub fn muscle_paths(
 pub const N_VELOCITY_BASIS: usize = 19;
 
 /// What the muscle speeds and contact velocities need of `q` alone, for
-/// [`velocities_from_basis`] at the same `q` and any `u`.
+/// [`muscle_speeds_from_basis`] and [`contact_velocities_from_basis`] at the same `q`
+/// and any `u`.
 pub fn velocity_basis(q: &[f64; N_Q], basis: &mut [f64; N_VELOCITY_BASIS]) {
     let (sines, cosines) = runtime::trig::sin_cos([q[0], q[1]]);
     let [sin_q_shoulder_flexion, sin_q_elbow_flexion] = sines;
@@ -910,14 +911,13 @@ pub fn velocity_basis(q: &[f64; N_Q], basis: &mut [f64; N_VELOCITY_BASIS]) {
     basis[18] = t101;
 }
 
-/// The muscles' lengthening speeds and the contact points' velocities at speeds `u`,
-/// from [`velocity_basis`] at `q`: the same values, bit for bit, as [`kinematics`] at
-/// `(q, u)` (the same arithmetic, with its `q`-only part read from `basis`).
-pub fn velocities_from_basis(
+/// The muscles' lengthening speeds at speeds `u`, from [`velocity_basis`] at `q`: the
+/// same values, bit for bit, as [`kinematics`] at `(q, u)` (the same arithmetic, with
+/// its `q`-only part read from `basis`).
+pub fn muscle_speeds_from_basis(
     basis: &[f64; N_VELOCITY_BASIS],
     u: &[f64; N_Q],
     speed: &mut [f64; N_MUSCLES],
-    velocities: &mut [[f64; 3]; N_CONTACTS],
 ) {
     let u_shoulder_flexion = u[0];
     let u_elbow_flexion = u[1];
@@ -974,16 +974,41 @@ pub fn velocities_from_basis(
     let t34 = t5 * k15;
     let t35 = u_shoulder_flexion * k16;
     let t36 = t34 + t35;
-    let k17 = basis[17];
-    let k18 = basis[18];
-    let t37 = t4 * k18;
-    let t38 = t4 * k17;
-    let t39 = t8 + t37;
-    let t40 = t11 + t38;
     speed[0] = t28;
     speed[1] = t33;
     speed[2] = t36;
-    velocities[0] = [t39, t40, 0.0];
+}
+
+/// The contact points' velocities at speeds `u`, from [`velocity_basis`] at `q`: the
+/// same values, bit for bit, as [`kinematics`] at `(q, u)`.
+pub fn contact_velocities_from_basis(
+    basis: &[f64; N_VELOCITY_BASIS],
+    u: &[f64; N_Q],
+    velocities: &mut [[f64; 3]; N_CONTACTS],
+) {
+    let u_shoulder_flexion = u[0];
+    let u_elbow_flexion = u[1];
+    let cos_q_elbow_flexion = basis[0];
+    let sin_q_elbow_flexion = basis[1];
+    let t1 = u_shoulder_flexion * 0.3;
+    let t2 = cos_q_elbow_flexion * t1;
+    let t3 = sin_q_elbow_flexion * t1;
+    let t4 = u_shoulder_flexion + u_elbow_flexion;
+    let k2 = basis[2];
+    let k3 = basis[3];
+    let t5 = t2 * k2;
+    let t6 = t3 * k3;
+    let t7 = t5 + t6;
+    let t8 = t2 * k3;
+    let t9 = t3 * k2;
+    let t10 = t8 - t9;
+    let k17 = basis[17];
+    let k18 = basis[18];
+    let t11 = t4 * k18;
+    let t12 = t4 * k17;
+    let t13 = t7 + t11;
+    let t14 = t10 + t12;
+    velocities[0] = [t13, t14, 0.0];
 }
 
 /// Ground-frame position and velocity of every contact point.

@@ -263,27 +263,26 @@ pub trait System: Sync {
         None
     }
     /// What the muscle speeds and the contact velocities need of `q` alone, for
-    /// [`System::velocities_from_basis`] at the same `q` and several `u` (the Jacobian's
+    /// [`System::muscle_speeds_from_basis`] and [`System::contact_velocities_from_basis`] at
+    /// the same `q` and several `u` (the Jacobian's
     /// probes). Generated models store the `q`-only part of their velocity expressions; this
     /// default stores `q` (`basis` of length `n_q`).
     fn velocity_basis(&self, q: &[f64], basis: &mut [f64]) {
         basis.copy_from_slice(q);
     }
-    /// The muscles' lengthening speeds and the contact points' velocities at speeds `u`, from
-    /// [`System::velocity_basis`] at `q`: the values [`System::kinematics`] gives at `(q, u)`,
-    /// bit for bit (generated models run the same arithmetic with its `q`-only part read from
-    /// `basis`). This default calls [`System::muscle_paths`] and
-    /// [`System::contact_kinematics`] with the stored `q`, and allocates.
-    fn velocities_from_basis(
-        &self,
-        basis: &[f64],
-        u: &[f64],
-        speed: &mut [f64],
-        velocities: &mut [[f64; 3]],
-    ) {
+    /// The muscles' lengthening speeds at speeds `u`, from [`System::velocity_basis`] at `q`:
+    /// the values [`System::kinematics`] gives at `(q, u)`, bit for bit (generated models run
+    /// the same arithmetic with its `q`-only part read from `basis`). This default calls
+    /// [`System::muscle_paths`] with the stored `q`, and allocates.
+    fn muscle_speeds_from_basis(&self, basis: &[f64], u: &[f64], speed: &mut [f64]) {
         let mut length = vec![0.0; speed.len()];
         let mut lines = vec![[0.0; 6]; self.muscle_segments()];
         self.muscle_paths(basis, u, &mut length, speed, &mut lines);
+    }
+    /// The contact points' velocities at speeds `u`, from [`System::velocity_basis`] at `q`,
+    /// as [`System::muscle_speeds_from_basis`] the speeds. This default calls
+    /// [`System::contact_kinematics`] with the stored `q`, and allocates.
+    fn contact_velocities_from_basis(&self, basis: &[f64], u: &[f64], velocities: &mut [[f64; 3]]) {
         let mut positions = vec![[0.0; 3]; velocities.len()];
         self.contact_kinematics(basis, u, &mut positions, velocities);
     }
@@ -502,20 +501,18 @@ macro_rules! impl_generated_system {
                 use $crate::system::{fixed, fixed_mut};
                 velocity_basis(fixed(q), fixed_mut(basis))
             }
-            fn velocities_from_basis(
+            fn muscle_speeds_from_basis(&self, basis: &[f64], u: &[f64], speed: &mut [f64]) {
+                use $crate::system::{fixed, fixed_mut};
+                muscle_speeds_from_basis(fixed(basis), fixed(u), fixed_mut(speed))
+            }
+            fn contact_velocities_from_basis(
                 &self,
                 basis: &[f64],
                 u: &[f64],
-                speed: &mut [f64],
                 velocities: &mut [[f64; 3]],
             ) {
                 use $crate::system::{fixed, fixed_mut};
-                velocities_from_basis(
-                    fixed(basis),
-                    fixed(u),
-                    fixed_mut(speed),
-                    fixed_mut(velocities),
-                )
+                contact_velocities_from_basis(fixed(basis), fixed(u), fixed_mut(velocities))
             }
             fn contact_kinematics(
                 &self,

@@ -5,7 +5,7 @@
 //! segments' lines of action against the path points, and the accelerations along those lines
 //! against the self-contained forcing, the staged derivative functions (`kinematics`,
 //! `accelerations_from_kinematics`) against the self-contained ones, and the Jacobian probes'
-//! `velocities_from_basis` against `kinematics`.
+//! `muscle_speeds_from_basis` and `contact_velocities_from_basis` against `kinematics`.
 
 use integration_tests::{random_state, relative_difference, workspace_root};
 use model_ir::elements::ForceElements;
@@ -450,10 +450,10 @@ fn the_staged_derivative_kinematics_agree_with_the_separate_functions() {
 
 #[test]
 fn velocities_from_the_basis_are_the_kinematics_bit_for_bit() {
-    // The Jacobian's probes: one `velocity_basis` at `q`, then `velocities_from_basis` for
-    // several `u` (unit speeds and random ones) must give the muscle speeds and contact
-    // velocities that `kinematics` gives at `(q, u)`, to the bit; a basis from another `q`
-    // must not.
+    // The Jacobian's probes: one `velocity_basis` at `q`, then `muscle_speeds_from_basis` and
+    // `contact_velocities_from_basis` for several `u` (unit speeds and random ones) must give
+    // the muscle speeds and contact velocities that `kinematics` gives at `(q, u)`, to the
+    // bit; a basis from another `q` must not.
     for (sys, tree, _) in muscle_systems() {
         let n = sys.n_q();
         let (n_m, n_c) = (sys.muscle_names().len(), sys.contact_points().len());
@@ -488,7 +488,8 @@ fn velocities_from_the_basis_are_the_kinematics_bit_for_bit() {
                     &mut velocities,
                     &mut shared,
                 );
-                sys.velocities_from_basis(&basis, &u, &mut probe_speed, &mut probe_velocities);
+                sys.muscle_speeds_from_basis(&basis, &u, &mut probe_speed);
+                sys.contact_velocities_from_basis(&basis, &u, &mut probe_velocities);
                 assert_eq!(
                     bits(&probe_speed),
                     bits(&speed),
@@ -505,12 +506,8 @@ fn velocities_from_the_basis_are_the_kinematics_bit_for_bit() {
             if trial == 0 && !basis.is_empty() {
                 let (q2, _) = random_state(&tree, &mut rng);
                 sys.velocity_basis(&q2, &mut basis);
-                sys.velocities_from_basis(
-                    &basis,
-                    &random_u,
-                    &mut probe_speed,
-                    &mut probe_velocities,
-                );
+                sys.muscle_speeds_from_basis(&basis, &random_u, &mut probe_speed);
+                sys.contact_velocities_from_basis(&basis, &random_u, &mut probe_velocities);
                 let moved = relative_difference(&probe_speed, &speed) > 1e-6
                     || relative_difference(&flat(&probe_velocities), &flat(&velocities)) > 1e-6;
                 assert!(moved, "{}: the basis is not used", sys.name());

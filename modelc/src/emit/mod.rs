@@ -94,11 +94,14 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     let shared_kinematics = section("shared_kinematics", &shared);
     // The Jacobian's probes of the muscle speeds and contact velocities at one `q` and several
     // unit `u`: the part that does not depend on `u` once (`velocity_basis`), then per probe
-    // only the rest (`velocities_from_basis`), the same arithmetic as `kinematics`.
+    // only the rest, of the speeds or of the contact velocities, as the probe needs
+    // (`muscle_speeds_from_basis`, `contact_velocities_from_basis`): the same arithmetic as
+    // `kinematics`.
+    let contact_velocity_roots: Vec<Id> = eqs.contact_velocity.iter().flatten().copied().collect();
     let probe_roots: Vec<Id> = eqs
         .muscle_speed
         .iter()
-        .chain(eqs.contact_velocity.iter().flatten())
+        .chain(&contact_velocity_roots)
         .copied()
         .collect();
     let basis = invariant_frontier(&eqs.graph, &probe_roots, &eqs.inputs.u);
@@ -113,10 +116,27 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     stats
         .operations
         .push(("accelerations_from_kinematics", accelerations.operations));
-    let from_basis = straight_line_given(&eqs.graph, &probe_roots, &names, &basis, &quote!(basis));
+    let speeds_from_basis = straight_line_given(
+        &eqs.graph,
+        &eqs.muscle_speed,
+        &names,
+        &basis,
+        &quote!(basis),
+    );
     stats
         .operations
-        .push(("velocities_from_basis", from_basis.operations));
+        .push(("muscle_speeds_from_basis", speeds_from_basis.operations));
+    let contact_from_basis = straight_line_given(
+        &eqs.graph,
+        &contact_velocity_roots,
+        &names,
+        &basis,
+        &quote!(basis),
+    );
+    stats.operations.push((
+        "contact_velocities_from_basis",
+        contact_from_basis.operations,
+    ));
 
     let (n_bodies, n_points) = (tree.bodies.len(), tree.points.len());
     let (n_bodies_lit, n_points_lit, n_lit) = (int(n_bodies), int(n_points), int(n));
@@ -278,21 +298,8 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
     };
     let n_basis_lit = int(basis.len());
     let basis_body = assign_flat(&velocity_basis, quote!(basis));
-    let from_basis_body = {
-        let StraightLine {
-            statements, roots, ..
-        } = &from_basis;
-        let speeds = (0..n_muscles).map(|m| {
-            let (s, i) = (&roots[m], int(m));
-            quote!(speed[#i] = #s;)
-        });
-        let velocities = (0..n_contacts).map(|c| {
-            let v = &roots[n_muscles + 3 * c..n_muscles + 3 * c + 3];
-            let i = int(c);
-            quote!(velocities[#i] = [#(#v),*];)
-        });
-        quote!(#(#statements)* #(#speeds)* #(#velocities)*)
-    };
+    let speeds_from_basis_body = assign_flat(&speeds_from_basis, quote!(speed));
+    let contact_from_basis_body = assign_vec3(&contact_from_basis, quote!(velocities), n_contacts);
     let contacts_body = {
         let StraightLine {
             statements, roots, ..
@@ -458,21 +465,31 @@ pub fn emit(tree: &Tree, eqs: &Equations, origin: &Origin) -> (String, EmitStats
         pub const N_VELOCITY_BASIS: usize = #n_basis_lit;
 
         /// What the muscle speeds and contact velocities need of `q` alone, for
-        /// [`velocities_from_basis`] at the same `q` and any `u`.
+        /// [`muscle_speeds_from_basis`] and [`contact_velocities_from_basis`] at the same `q`
+        /// and any `u`.
         pub fn velocity_basis(q: &[f64; N_Q], basis: &mut [f64; N_VELOCITY_BASIS]) {
             #basis_body
         }
 
-        /// The muscles' lengthening speeds and the contact points' velocities at speeds `u`,
-        /// from [`velocity_basis`] at `q`: the same values, bit for bit, as [`kinematics`] at
-        /// `(q, u)` (the same arithmetic, with its `q`-only part read from `basis`).
-        pub fn velocities_from_basis(
+        /// The muscles' lengthening speeds at speeds `u`, from [`velocity_basis`] at `q`: the
+        /// same values, bit for bit, as [`kinematics`] at `(q, u)` (the same arithmetic, with
+        /// its `q`-only part read from `basis`).
+        pub fn muscle_speeds_from_basis(
             basis: &[f64; N_VELOCITY_BASIS],
             u: &[f64; N_Q],
             speed: &mut [f64; N_MUSCLES],
+        ) {
+            #speeds_from_basis_body
+        }
+
+        /// The contact points' velocities at speeds `u`, from [`velocity_basis`] at `q`: the
+        /// same values, bit for bit, as [`kinematics`] at `(q, u)`.
+        pub fn contact_velocities_from_basis(
+            basis: &[f64; N_VELOCITY_BASIS],
+            u: &[f64; N_Q],
             velocities: &mut [[f64; 3]; N_CONTACTS],
         ) {
-            #from_basis_body
+            #contact_from_basis_body
         }
 
         /// Ground-frame position and velocity of every contact point.

@@ -124,26 +124,7 @@ pub fn shared_frontier(graph: &Graph, first: &[Id], second: &[Id]) -> Vec<Id> {
         live_nodes(graph, second, &[]),
     );
     let shared = |i: usize| a[i] && b[i] && op(graph, Id::from_index(i)).is_some();
-    let mut frontier = vec![false; graph.len()];
-    for r in second {
-        if shared(r.index()) {
-            frontier[r.index()] = true;
-        }
-    }
-    // Operations only the second stage computes, and what they read of the shared ones.
-    for i in (0..graph.len()).filter(|&i| b[i] && !shared(i)) {
-        if let Some(o) = op(graph, Id::from_index(i)) {
-            for c in operands(o).into_iter().flatten() {
-                if shared(c.index()) {
-                    frontier[c.index()] = true;
-                }
-            }
-        }
-    }
-    (0..graph.len())
-        .filter(|&i| frontier[i])
-        .map(Id::from_index)
-        .collect()
+    frontier(graph, second, |i| b[i] && !shared(i), shared)
 }
 
 /// The operations `roots` need that do not depend on the inputs `varying` and that an
@@ -172,22 +153,33 @@ pub fn invariant_frontier(graph: &Graph, roots: &[Id], varying: &[Id]) -> Vec<Id
         let id = Id::from_index(i);
         live[i] && !varies[i] && (op(graph, id).is_some() || graph.as_var(id).is_some())
     };
-    let mut frontier = vec![false; n];
+    frontier(graph, roots, |i| live[i] && varies[i], invariant)
+}
+
+/// The nodes a second stage reads from a store: those of its `roots` that are `stored`, and
+/// the `stored` operands of the operations it computes itself (`computed`); in arena order.
+fn frontier(
+    graph: &Graph,
+    roots: &[Id],
+    computed: impl Fn(usize) -> bool,
+    stored: impl Fn(usize) -> bool,
+) -> Vec<Id> {
+    let mut frontier = vec![false; graph.len()];
     for r in roots {
-        if invariant(r.index()) {
+        if stored(r.index()) {
             frontier[r.index()] = true;
         }
     }
-    for i in (0..n).filter(|&i| live[i] && varies[i]) {
+    for i in (0..graph.len()).filter(|&i| computed(i)) {
         if let Some(o) = op(graph, Id::from_index(i)) {
             for c in operands(o).into_iter().flatten() {
-                if invariant(c.index()) {
+                if stored(c.index()) {
                     frontier[c.index()] = true;
                 }
             }
         }
     }
-    (0..n)
+    (0..graph.len())
         .filter(|&i| frontier[i])
         .map(Id::from_index)
         .collect()

@@ -90,8 +90,7 @@ pub(super) struct StiffJacobian {
     d_force_d_l_ce: Vec<f64>,
     /// `∂F_SEE/∂L_MTU` per muscle (N/m): the tendon spring.
     d_force_d_mtu: Vec<f64>,
-    /// The forward differences' step per muscle (m), and the CE and MTU lengths moved by it.
-    probe_step: Vec<f64>,
+    /// The CE and MTU lengths moved by each muscle's forward-difference step.
     moved_l_ce: Vec<f64>,
     moved_l_mtu: Vec<f64>,
     /// Moment arms `R = −∂L_MTU/∂q`, row-major `n_muscle × n_q`, and per muscle the
@@ -165,7 +164,6 @@ impl StiffJacobian {
             d_rate_d_mtu: vec![0.0; n_muscle],
             d_force_d_l_ce: vec![0.0; n_muscle],
             d_force_d_mtu: vec![0.0; n_muscle],
-            probe_step: vec![0.0; n_muscle],
             moved_l_ce: vec![0.0; n_muscle],
             moved_l_mtu: vec![0.0; n_muscle],
             arms: vec![0.0; n_muscle * n],
@@ -408,8 +406,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             let da = 1e-7 * a.abs().max(1e-3);
             let rate = activation_rate(outputs.stim[i], a + da);
             jac.d_activation[i] = finite((rate - base.activation_rate) / da).min(0.0);
-            let dl = 1e-7 * params[i].l_ce_opt;
-            jac.probe_step[i] = dl;
+            let dl = muscle_probe_step(&params[i]);
             jac.moved_l_ce[i] = l_ce + dl;
             jac.moved_l_mtu[i] = l_mtu + dl;
         }
@@ -418,14 +415,14 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             &jac.moved_l_ce,
             &outputs.mtu_length,
             |i, c| {
-                let (base, dl) = (&outputs.muscles[i], jac.probe_step[i]);
+                let (base, dl) = (&outputs.muscles[i], muscle_probe_step(&params[i]));
                 jac.d_l_ce[i] = finite((c.v_ce - base.l_ce_rate()) / dl).min(0.0);
                 jac.d_force_d_l_ce[i] =
                     finite((c.tendon_force - base.contraction.tendon_force) / dl);
             },
         );
         muscles.contraction(state.activation, state.l_ce, &jac.moved_l_mtu, |i, c| {
-            let (base, dl) = (&outputs.muscles[i], jac.probe_step[i]);
+            let (base, dl) = (&outputs.muscles[i], muscle_probe_step(&params[i]));
             jac.d_rate_d_mtu[i] = finite((c.v_ce - base.l_ce_rate()) / dl);
             jac.d_force_d_mtu[i] = finite((c.tendon_force - base.contraction.tendon_force) / dl);
         });
@@ -450,9 +447,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             let full = probes.due_for_full_pass();
             probes.run(n, &mut jac.unit, |columns, owners, u| {
                 match &jac.basis {
-                    Some(basis) => {
-                        sys.velocities_from_basis(basis, u, &mut jac.speeds, &mut jac.velocities)
-                    }
+                    Some(basis) => sys.muscle_speeds_from_basis(basis, u, &mut jac.speeds),
                     None => sys.muscle_paths(
                         state.q,
                         u,
@@ -519,9 +514,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
             }
             probes.run(n, &mut jac.unit, |columns, owners, u| {
                 match &jac.basis {
-                    Some(basis) => {
-                        sys.velocities_from_basis(basis, u, &mut jac.speeds, &mut jac.velocities)
-                    }
+                    Some(basis) => sys.contact_velocities_from_basis(basis, u, &mut jac.velocities),
                     None => {
                         sys.contact_kinematics(state.q, u, &mut jac.positions, &mut jac.velocities)
                     }
@@ -696,6 +689,12 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         }
         Ok(())
     }
+}
+
+/// The forward-difference step of a muscle's CE and MTU lengths (m).
+#[inline]
+fn muscle_probe_step(p: &MuscleParams) -> f64 {
+    1e-7 * p.l_ce_opt
 }
 
 /// `out = a·x + b·y` for square `n × n` matrices `a` and `b` given transposed
