@@ -3,7 +3,7 @@
 //! Planar double pendulum about z: l1 = 1.0 m, m1 = 1.0 kg; l2 = 0.8 m, m2 = 0.6 kg
 //!
 //! 2 coordinates, 2 bodies, 2 points (0 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 199 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 152 operations in all.
 #![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
@@ -78,15 +78,13 @@ pub const PASSIVE_MOMENTS: [(usize, PassiveMoment); N_PASSIVE] = [];
 pub fn mass_matrix(q: &[f64; N_Q], m: &mut [f64; 4]) {
     let (_, cosines) = runtime::trig::sin_cos([q[1]]);
     let [cos_q_theta2] = cosines;
-    let t1 = cos_q_theta2 * 0.24;
-    let t2 = cos_q_theta2 * 0.48;
-    let t3 = 0.6 + t2;
-    let t4 = 0.128 + t3;
-    let t5 = 0.3333333333333333 + t4;
-    let t6 = 0.128 + t1;
-    m[0] = t5;
-    m[1] = t6;
-    m[2] = t6;
+    let t1 = cos_q_theta2.mul_add(0.48, 0.6);
+    let t2 = 0.128 + t1;
+    let t3 = 0.3333333333333333 + t2;
+    let t4 = cos_q_theta2.mul_add(0.24, 0.128);
+    m[0] = t3;
+    m[1] = t4;
+    m[2] = t4;
     m[3] = 0.128;
 }
 
@@ -110,33 +108,26 @@ pub fn forcing(
     let t1 = sin_q_theta1 * 9.81;
     let t2 = cos_q_theta1 * 9.81;
     let t3 = u_theta1 * u_theta1;
-    let t4 = sin_q_theta2 * t3;
-    let t5 = cos_q_theta2 * t3;
-    let t6 = u_theta1 + u_theta2;
-    let t7 = t1 * cos_q_theta2;
-    let t8 = t2 * sin_q_theta2;
-    let t9 = t7 + t8;
-    let t10 = t1 * sin_q_theta2;
-    let t11 = t2 * cos_q_theta2;
-    let t12 = t10 - t11;
-    let t13 = t6 * 0.4;
-    let t14 = t6 * t13;
-    let t15 = t5 + t14;
-    let t16 = t4 + t9;
-    let t17 = t12 - t15;
-    let t18 = 0.6 * t16;
-    let t19 = 0.6 * t17;
-    let t20 = sin_q_theta1 * 4.905;
-    let t21 = t16 * 0.24;
-    let t22 = cos_q_theta2 * t18;
-    let t23 = sin_q_theta2 * t19;
-    let t24 = t22 + t23;
-    let t25 = t21 + t24;
-    let t26 = t20 + t25;
-    let t27 = tau_theta1 - t26;
-    let t28 = tau_theta2 - t21;
-    f[0] = t27;
-    f[1] = t28;
+    let t4 = cos_q_theta2 * t3;
+    let t5 = u_theta1 + u_theta2;
+    let t6 = t1 * cos_q_theta2;
+    let t7 = t2.mul_add(sin_q_theta2, t6);
+    let t8 = t1 * sin_q_theta2;
+    let t9 = (-t2).mul_add(cos_q_theta2, t8);
+    let t10 = t5 * 0.4;
+    let t11 = t5.mul_add(t10, t4);
+    let t12 = sin_q_theta2.mul_add(t3, t7);
+    let t13 = t9 - t11;
+    let t14 = 0.6 * t12;
+    let t15 = 0.6 * t13;
+    let t16 = cos_q_theta2 * t14;
+    let t17 = sin_q_theta2.mul_add(t15, t16);
+    let t18 = t12.mul_add(0.24, t17);
+    let t19 = sin_q_theta1.mul_add(4.905, t18);
+    let t20 = tau_theta1 - t19;
+    let t21 = (-t12).mul_add(0.24, tau_theta2);
+    f[0] = t20;
+    f[1] = t21;
 }
 
 /// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
@@ -191,49 +182,37 @@ pub fn accelerations_from_kinematics(
     let t1 = sin_q_theta1 * 9.81;
     let t2 = cos_q_theta1 * 9.81;
     let t3 = u_theta1 * u_theta1;
-    let t4 = sin_q_theta2 * t3;
-    let t5 = cos_q_theta2 * t3;
-    let t6 = u_theta1 + u_theta2;
-    let t7 = t1 * cos_q_theta2;
-    let t8 = t2 * sin_q_theta2;
-    let t9 = t7 + t8;
-    let t10 = t1 * sin_q_theta2;
-    let t11 = t2 * cos_q_theta2;
-    let t12 = t10 - t11;
-    let t13 = t6 * 0.4;
-    let t14 = t6 * t13;
-    let t15 = t5 + t14;
-    let t16 = t4 + t9;
-    let t17 = t12 - t15;
-    let t18 = 0.6 * t16;
-    let t19 = 0.6 * t17;
-    let t20 = sin_q_theta1 * 4.905;
-    let t21 = t16 * 0.24;
-    let t22 = cos_q_theta2 * 0.24;
-    let t23 = cos_q_theta2 * 0.48;
-    let t24 = 0.6 + t23;
-    let t25 = 0.128 + t24;
-    let t26 = 0.3333333333333333 + t25;
-    let t27 = cos_q_theta2 * t18;
-    let t28 = sin_q_theta2 * t19;
-    let t29 = t27 + t28;
-    let t30 = t21 + t29;
-    let t31 = t20 + t30;
-    let t32 = tau_theta1 - t31;
-    let t33 = tau_theta2 - t21;
-    let t34 = 0.128 + t22;
-    let t35 = t34 * 7.8125;
-    let t36 = t34 * t35;
-    let t37 = t26 - t36;
-    let t38 = 1.0 / t37;
-    let t39 = t33 * t35;
-    let t40 = t32 - t39;
-    let t41 = t38 * t40;
-    let t42 = t33 * 7.8125;
-    let t43 = t35 * t41;
-    let t44 = t42 - t43;
-    udot[0] = t41;
-    udot[1] = t44;
+    let t4 = cos_q_theta2 * t3;
+    let t5 = u_theta1 + u_theta2;
+    let t6 = t1 * cos_q_theta2;
+    let t7 = t2.mul_add(sin_q_theta2, t6);
+    let t8 = t1 * sin_q_theta2;
+    let t9 = (-t2).mul_add(cos_q_theta2, t8);
+    let t10 = t5 * 0.4;
+    let t11 = t5.mul_add(t10, t4);
+    let t12 = sin_q_theta2.mul_add(t3, t7);
+    let t13 = t9 - t11;
+    let t14 = 0.6 * t12;
+    let t15 = 0.6 * t13;
+    let t16 = cos_q_theta2.mul_add(0.48, 0.6);
+    let t17 = 0.128 + t16;
+    let t18 = 0.3333333333333333 + t17;
+    let t19 = cos_q_theta2 * t14;
+    let t20 = sin_q_theta2.mul_add(t15, t19);
+    let t21 = t12.mul_add(0.24, t20);
+    let t22 = sin_q_theta1.mul_add(4.905, t21);
+    let t23 = tau_theta1 - t22;
+    let t24 = (-t12).mul_add(0.24, tau_theta2);
+    let t25 = cos_q_theta2.mul_add(0.24, 0.128);
+    let t26 = t25 * 7.8125;
+    let t27 = (-t25).mul_add(t26, t18);
+    let t28 = 1.0 / t27;
+    let t29 = (-t24).mul_add(t26, t23);
+    let t30 = t28 * t29;
+    let t31 = t24 * 7.8125;
+    let t32 = (-t26).mul_add(t30, t31);
+    udot[0] = t30;
+    udot[1] = t32;
 }
 
 /// The values of [`kinematics`]'s `shared` alone, for [`accelerations`].
@@ -311,13 +290,11 @@ pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
     let [cos_q_theta1, cos_q_theta2] = cosines;
     let t1 = -sin_q_theta1;
     let t2 = cos_q_theta1 * cos_q_theta2;
-    let t3 = sin_q_theta1 * sin_q_theta2;
-    let t4 = t2 - t3;
-    let t5 = cos_q_theta1 * sin_q_theta2;
-    let t6 = sin_q_theta1 * cos_q_theta2;
-    let t7 = t5 + t6;
-    let t8 = -t7;
-    let t9 = -cos_q_theta1;
+    let t3 = (-sin_q_theta1).mul_add(sin_q_theta2, t2);
+    let t4 = cos_q_theta1 * sin_q_theta2;
+    let t5 = sin_q_theta1.mul_add(cos_q_theta2, t4);
+    let t6 = -t5;
+    let t7 = -cos_q_theta1;
     poses[0] = Pose {
         rotation: [
             [cos_q_theta1, t1, 0.0],
@@ -327,8 +304,8 @@ pub fn body_poses(q: &[f64; N_Q], poses: &mut [Pose; N_BODIES]) {
         origin: [0.0, 0.0, 0.0],
     };
     poses[1] = Pose {
-        rotation: [[t4, t8, 0.0], [t7, t4, 0.0], [0.0, 0.0, 1.0]],
-        origin: [sin_q_theta1, t9, 0.0],
+        rotation: [[t3, t6, 0.0], [t5, t3, 0.0], [0.0, 0.0, 1.0]],
+        origin: [sin_q_theta1, t7, 0.0],
     };
 }
 
@@ -338,19 +315,15 @@ pub fn point_positions(q: &[f64; N_Q], out: &mut [[f64; 3]; N_POINTS]) {
     let [sin_q_theta1, sin_q_theta2] = sines;
     let [cos_q_theta1, cos_q_theta2] = cosines;
     let t1 = cos_q_theta1 * cos_q_theta2;
-    let t2 = sin_q_theta1 * sin_q_theta2;
-    let t3 = t1 - t2;
-    let t4 = cos_q_theta1 * sin_q_theta2;
-    let t5 = sin_q_theta1 * cos_q_theta2;
-    let t6 = t4 + t5;
-    let t7 = -cos_q_theta1;
-    let t8 = t6 * 0.8;
-    let t9 = t3 * 0.8;
-    let t10 = sin_q_theta1 + t8;
-    let t11 = cos_q_theta1 + t9;
-    let t12 = -t11;
-    out[0] = [sin_q_theta1, t7, 0.0];
-    out[1] = [t10, t12, 0.0];
+    let t2 = (-sin_q_theta1).mul_add(sin_q_theta2, t1);
+    let t3 = cos_q_theta1 * sin_q_theta2;
+    let t4 = sin_q_theta1.mul_add(cos_q_theta2, t3);
+    let t5 = -cos_q_theta1;
+    let t6 = t4.mul_add(0.8, sin_q_theta1);
+    let t7 = t2.mul_add(0.8, cos_q_theta1);
+    let t8 = -t7;
+    out[0] = [sin_q_theta1, t5, 0.0];
+    out[1] = [t6, t8, 0.0];
 }
 
 /// Ground-frame velocity of every named point.
@@ -364,27 +337,21 @@ pub fn point_velocities(q: &[f64; N_Q], u: &[f64; N_Q], out: &mut [[f64; 3]; N_P
     let t2 = u_theta1 * sin_q_theta2;
     let t3 = u_theta1 + u_theta2;
     let t4 = cos_q_theta1 * cos_q_theta2;
-    let t5 = sin_q_theta1 * sin_q_theta2;
-    let t6 = t4 - t5;
-    let t7 = cos_q_theta1 * sin_q_theta2;
-    let t8 = sin_q_theta1 * cos_q_theta2;
-    let t9 = t7 + t8;
-    let t10 = u_theta1 * cos_q_theta1;
-    let t11 = u_theta1 * sin_q_theta1;
-    let t12 = t9 * 0.8;
-    let t13 = t6 * 0.8;
-    let t14 = t1 * t6;
-    let t15 = t2 * t9;
-    let t16 = t14 + t15;
-    let t17 = t1 * t9;
-    let t18 = t2 * t6;
-    let t19 = t17 - t18;
-    let t20 = t3 * t13;
-    let t21 = t3 * t12;
-    let t22 = t16 + t20;
-    let t23 = t19 + t21;
-    out[0] = [t10, t11, 0.0];
-    out[1] = [t22, t23, 0.0];
+    let t5 = (-sin_q_theta1).mul_add(sin_q_theta2, t4);
+    let t6 = cos_q_theta1 * sin_q_theta2;
+    let t7 = sin_q_theta1.mul_add(cos_q_theta2, t6);
+    let t8 = u_theta1 * cos_q_theta1;
+    let t9 = u_theta1 * sin_q_theta1;
+    let t10 = t7 * 0.8;
+    let t11 = t5 * 0.8;
+    let t12 = t1 * t5;
+    let t13 = t2.mul_add(t7, t12);
+    let t14 = t1 * t7;
+    let t15 = (-t2).mul_add(t5, t14);
+    let t16 = t3.mul_add(t11, t13);
+    let t17 = t3.mul_add(t10, t15);
+    out[0] = [t8, t9, 0.0];
+    out[1] = [t16, t17, 0.0];
 }
 
 /// Kinetic and potential energy.
@@ -398,34 +365,26 @@ pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
     let t2 = u_theta1 * sin_q_theta2;
     let t3 = u_theta1 + u_theta2;
     let t4 = cos_q_theta1 * cos_q_theta2;
-    let t5 = sin_q_theta1 * sin_q_theta2;
-    let t6 = t4 - t5;
-    let t7 = u_theta1 * 0.5;
-    let t8 = u_theta1 * 0.0833333333333333;
-    let t9 = t3 * 0.4;
-    let t10 = t1 + t9;
-    let t11 = t3 * 0.032;
-    let t12 = t6 * 0.4;
-    let t13 = cos_q_theta1 + t12;
-    let t14 = t7 * t7;
-    let t15 = u_theta1 * t8;
-    let t16 = t14 + t15;
-    let t17 = 0.5 * t16;
-    let t18 = cos_q_theta1 * 4.905;
-    let t19 = t10 * t10;
-    let t20 = t2 * t2;
-    let t21 = t19 + t20;
-    let t22 = 0.6 * t21;
-    let t23 = t3 * t11;
-    let t24 = t22 + t23;
-    let t25 = 0.5 * t24;
-    let t26 = t17 + t25;
-    let t27 = t13 * 5.886;
-    let t28 = t18 + t27;
-    let t29 = -t28;
+    let t5 = (-sin_q_theta1).mul_add(sin_q_theta2, t4);
+    let t6 = u_theta1 * 0.5;
+    let t7 = u_theta1 * 0.0833333333333333;
+    let t8 = t3.mul_add(0.4, t1);
+    let t9 = t3 * 0.032;
+    let t10 = t5.mul_add(0.4, cos_q_theta1);
+    let t11 = t6 * t6;
+    let t12 = u_theta1.mul_add(t7, t11);
+    let t13 = 0.5 * t12;
+    let t14 = cos_q_theta1 * 4.905;
+    let t15 = t8 * t8;
+    let t16 = t2.mul_add(t2, t15);
+    let t17 = 0.6 * t16;
+    let t18 = t3.mul_add(t9, t17);
+    let t19 = t18.mul_add(0.5, t13);
+    let t20 = t10.mul_add(5.886, t14);
+    let t21 = -t20;
     Energy {
-        kinetic: t26,
-        potential: t29,
+        kinetic: t19,
+        potential: t21,
     }
 }
 
@@ -435,25 +394,19 @@ pub fn center_of_mass(q: &[f64; N_Q]) -> [f64; 3] {
     let [sin_q_theta1, sin_q_theta2] = sines;
     let [cos_q_theta1, cos_q_theta2] = cosines;
     let t1 = cos_q_theta1 * cos_q_theta2;
-    let t2 = sin_q_theta1 * sin_q_theta2;
-    let t3 = t1 - t2;
-    let t4 = cos_q_theta1 * sin_q_theta2;
-    let t5 = sin_q_theta1 * cos_q_theta2;
-    let t6 = t4 + t5;
-    let t7 = sin_q_theta1 * 0.5;
-    let t8 = cos_q_theta1 * 0.5;
-    let t9 = t6 * 0.4;
-    let t10 = t3 * 0.4;
-    let t11 = sin_q_theta1 + t9;
-    let t12 = cos_q_theta1 + t10;
-    let t13 = 0.6 * t11;
-    let t14 = 0.6 * t12;
-    let t15 = t7 + t13;
-    let t16 = t8 + t14;
-    let t17 = t15 * 0.625;
-    let t18 = t16 * 0.625;
-    let t19 = -t18;
-    [t17, t19, 0.0]
+    let t2 = (-sin_q_theta1).mul_add(sin_q_theta2, t1);
+    let t3 = cos_q_theta1 * sin_q_theta2;
+    let t4 = sin_q_theta1.mul_add(cos_q_theta2, t3);
+    let t5 = sin_q_theta1 * 0.5;
+    let t6 = cos_q_theta1 * 0.5;
+    let t7 = t4.mul_add(0.4, sin_q_theta1);
+    let t8 = t2.mul_add(0.4, cos_q_theta1);
+    let t9 = t7.mul_add(0.6, t5);
+    let t10 = t8.mul_add(0.6, t6);
+    let t11 = t9 * 0.625;
+    let t12 = t10 * 0.625;
+    let t13 = -t12;
+    [t11, t13, 0.0]
 }
 
 /// The model as a [`runtime::system::System`].

@@ -3,7 +3,7 @@
 //! Simple pendulum: 1 kg, centre of mass 1 m below a z-axis pivot, T0 = 2.016072 s
 //!
 //! 1 coordinates, 1 bodies, 1 points (0 take forces). Equations of motion by Kane's method:
-//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 28 operations in all.
+//! `M(q) u' = F(q, u, tau, point_forces)`, `q' = u`. 25 operations in all.
 #![allow(clippy::all, clippy::pedantic, unused_variables, unused_imports, non_snake_case)]
 
 use runtime::muscle::MuscleParams;
@@ -92,9 +92,8 @@ pub fn forcing(
     let (sines, _) = runtime::trig::sin_cos([q[0]]);
     let [sin_q_theta] = sines;
     let tau_theta = tau[0];
-    let t1 = sin_q_theta * 9.81;
-    let t2 = tau_theta - t1;
-    f[0] = t2;
+    let t1 = (-sin_q_theta).mul_add(9.81, tau_theta);
+    f[0] = t1;
 }
 
 /// Forward dynamics `u' = M⁻¹ F(q, u, τ, f, T)` in one pass: mass matrix, forcing
@@ -142,10 +141,9 @@ pub fn accelerations_from_kinematics(
     let (sines, _) = runtime::trig::sin_cos([q[0]]);
     let [sin_q_theta] = sines;
     let tau_theta = tau[0];
-    let t1 = sin_q_theta * 9.81;
-    let t2 = tau_theta - t1;
-    let t3 = t2 * 0.9900990099009901;
-    udot[0] = t3;
+    let t1 = (-sin_q_theta).mul_add(9.81, tau_theta);
+    let t2 = t1 * 0.9900990099009901;
+    udot[0] = t2;
 }
 
 /// The values of [`kinematics`]'s `shared` alone, for [`accelerations`].
@@ -261,11 +259,10 @@ pub fn energy(q: &[f64; N_Q], u: &[f64; N_Q]) -> Energy {
     let t2 = -t1;
     let t3 = u_theta * u_theta;
     let t4 = u_theta * 0.01;
-    let t5 = u_theta * t4;
-    let t6 = t3 + t5;
-    let t7 = 0.5 * t6;
+    let t5 = u_theta.mul_add(t4, t3);
+    let t6 = 0.5 * t5;
     Energy {
-        kinetic: t7,
+        kinetic: t6,
         potential: t2,
     }
 }

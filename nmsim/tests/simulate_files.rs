@@ -90,13 +90,17 @@ fn a_run_killed_at_a_random_moment_keeps_every_finished_row() {
     }
     let dir = scratch("killed");
     let out = dir.join("run");
-    // Far longer than the test waits: the run is still going when it is killed.
+    // Far longer than the test waits: the run is still going when it is killed (a 30 s run
+    // with rows every 2 ms took 1.0 s of a release build by 2026-12-25; supported, it
+    // simulates about 170 s per second with rows every 20 ms, so 3000 s take about 18 s).
     let mut child = Command::new(env!("CARGO_BIN_EXE_nmsim"))
         .args(["simulate", "--model", "kudo2seg", "--constant-stim", "0.02"])
         .args([
             "--support",
             "--duration",
-            "30",
+            "3000",
+            "--output-step",
+            "0.02",
             "--no-progress",
             "--out-dir",
         ])
@@ -152,9 +156,9 @@ fn a_run_killed_at_a_random_moment_keeps_every_finished_row() {
             "{file}: nRows {n_rows}, {} rows",
             rows.len()
         );
-        // The rows are the output grid, 2 ms apart.
+        // The rows are the output grid, 20 ms apart.
         for (i, row) in rows.iter().enumerate() {
-            assert!((row[0] - 0.002 * i as f64).abs() < 1e-12, "{file} row {i}");
+            assert!((row[0] - 0.02 * i as f64).abs() < 1e-12, "{file} row {i}");
         }
         counts.push(rows.len());
     }

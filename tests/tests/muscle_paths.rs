@@ -16,6 +16,34 @@ use runtime::rbd::{self, RbdWorkspace};
 use runtime::solve::{ltdl_factor, ltdl_solve};
 use runtime::system::System;
 
+/// The backward error of accelerations `udot` for `M·udot = forcing`: the largest residual
+/// component relative to `|M|·|udot| + |forcing|` in that row. A backward-stable solve keeps
+/// it near the rounding unit whatever `M`'s conditioning, where the forward error does not:
+/// at the random states the foot coordinates' inertia is 0.003 kg·m² beside the pelvis's 72.8
+/// kg, and with tensions up to 2000 N two solves that round differently (the generated
+/// unrolled LᵀDL with fused multiply-adds, `ltdl_solve` without) give accelerations of 3.7e7
+/// rad/s² that differ in the tenth digit.
+fn backward_error(m: &[f64], udot: &[f64], forcing: &[f64]) -> f64 {
+    let n = udot.len();
+    (0..n)
+        .map(|i| {
+            let row = &m[i * n..(i + 1) * n];
+            let r: f64 = row.iter().zip(udot).map(|(a, x)| a * x).sum::<f64>() - forcing[i];
+            let scale: f64 = row
+                .iter()
+                .zip(udot)
+                .map(|(a, x)| (a * x).abs())
+                .sum::<f64>()
+                + forcing[i].abs();
+            if scale > 0.0 {
+                r.abs() / scale
+            } else {
+                r.abs()
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
 fn muscle_systems() -> Vec<(&'static dyn System, Tree, ForceElements)> {
     generated::systems()
         .iter()
@@ -334,18 +362,24 @@ fn accelerations_along_the_lines_equal_the_self_contained_forcing_solved() {
             sys.accelerations(&q, &u, &tau, &forces, &tensions, &lines, &mut udot);
             sys.mass_matrix(&q, &mut m);
             sys.forcing_with_tensions(&q, &u, &tau, &forces, &tensions, &mut reference);
+            let d = backward_error(&m, &udot, &reference);
+            worst = worst.max(d);
+            assert!(
+                d <= 1e-12,
+                "{}: accelerations' backward error {d:e}",
+                sys.name()
+            );
             ltdl_factor(&mut m, n, parents).unwrap();
             ltdl_solve(&m, n, parents, &mut reference);
             let d = relative_difference(&udot, &reference);
-            worst = worst.max(d);
-            assert!(d <= 1e-10, "{}: accelerations differ by {d:e}", sys.name());
+            assert!(d <= 1e-8, "{}: accelerations differ by {d:e}", sys.name());
 
             // The tensions act through the lines alone: without lines, no muscle force.
             sys.accelerations(&q, &u, &tau, &forces, &tensions, &no_lines, &mut udot);
             sys.accelerations(&q, &u, &tau, &forces, &no_tensions, &lines, &mut unloaded);
             assert!(relative_difference(&udot, &unloaded) <= 1e-12);
         }
-        eprintln!("{:<12} worst relative difference {worst:e}", sys.name());
+        eprintln!("{:<12} worst backward error {worst:e}", sys.name());
     }
 }
 
@@ -373,10 +407,16 @@ fn the_passive_ode_applies_its_tensions_along_the_lines_at_each_state() {
             ode.derivative(0.0, &x, &mut dx).unwrap();
             sys.mass_matrix(&q, &mut m);
             sys.forcing_with_tensions(&q, &u, &tau, &forces, &tensions, &mut reference);
+            let d = backward_error(&m, &dx[n..], &reference);
+            assert!(
+                d <= 1e-12,
+                "{}: accelerations' backward error {d:e}",
+                sys.name()
+            );
             ltdl_factor(&mut m, n, parents).unwrap();
             ltdl_solve(&m, n, parents, &mut reference);
             let d = relative_difference(&dx[n..], &reference);
-            assert!(d <= 1e-10, "{}: accelerations differ by {d:e}", sys.name());
+            assert!(d <= 1e-8, "{}: accelerations differ by {d:e}", sys.name());
         }
     }
 }
@@ -424,12 +464,18 @@ fn the_staged_derivative_kinematics_agree_with_the_separate_functions() {
             );
             sys.mass_matrix(&q, &mut m);
             sys.forcing_with_tensions(&q, &u, &tau, &forces, &tensions, &mut reference);
+            assert!(udot.iter().all(|v| v.is_finite()), "{}", sys.name());
+            let d = backward_error(&m, &udot, &reference);
+            assert!(
+                d <= 1e-12,
+                "{}: staged accelerations' backward error {d:e}",
+                sys.name()
+            );
             ltdl_factor(&mut m, n, parents).unwrap();
             ltdl_solve(&m, n, parents, &mut reference);
             let d = relative_difference(&udot, &reference);
-            assert!(udot.iter().all(|v| v.is_finite()), "{}", sys.name());
             assert!(
-                d <= 1e-10,
+                d <= 1e-8,
                 "{}: staged accelerations differ by {d:e}",
                 sys.name()
             );

@@ -42,11 +42,20 @@ impl StraightLine {
     }
 }
 
-/// An operation with its operands after emission-level rewriting (`a + (-b)` is `a - b`).
+/// An operation with its operands after emission-level rewriting: `a + (-b)` is `a - b`, and
+/// a sum with a product among its terms is one fused multiply-add (`f64::mul_add`, rounded
+/// once), read from the product's operands. The rewriting depends on the node alone, not on
+/// which function emits it, so every stage that computes a node computes the same bits.
 #[derive(Clone, Copy)]
 enum Op {
     Add(Id, Id),
     Sub(Id, Id),
+    /// `a·b + c`.
+    MulAdd(Id, Id, Id),
+    /// `a·b − c`.
+    MulSub(Id, Id, Id),
+    /// `c − a·b`.
+    NegMulAdd(Id, Id, Id),
     Mul(Id, Id),
     Div(Id, Id),
     Neg(Id),
@@ -59,11 +68,29 @@ enum Op {
 fn op(graph: &Graph, id: Id) -> Option<Op> {
     Some(match graph.node(id) {
         Node::Const(_) | Node::Var(_) => return None,
-        Node::Add(a, b) => match (graph.node(a), graph.node(b)) {
-            (_, Node::Neg(x)) => Op::Sub(a, x),
-            (Node::Neg(x), _) => Op::Sub(b, x),
-            _ => Op::Add(a, b),
-        },
+        Node::Add(a, b) => {
+            let product = |x: Id| match graph.node(x) {
+                Node::Mul(p, q) => Some((p, q)),
+                _ => None,
+            };
+            // `x − z`: `c − p·q` if the subtrahend is a product, else `p·q − z` if the
+            // minuend is one.
+            let difference = |x: Id, z: Id| match (product(z), product(x)) {
+                (Some((p, q)), _) => Op::NegMulAdd(p, q, x),
+                (None, Some((p, q))) => Op::MulSub(p, q, z),
+                (None, None) => Op::Sub(x, z),
+            };
+            match (graph.node(a), graph.node(b)) {
+                (_, Node::Neg(x)) => difference(a, x),
+                (Node::Neg(x), _) => difference(b, x),
+                // The later product first (operands are ordered by id).
+                _ => match (product(b), product(a)) {
+                    (Some((p, q)), _) => Op::MulAdd(p, q, a),
+                    (None, Some((p, q))) => Op::MulAdd(p, q, b),
+                    (None, None) => Op::Add(a, b),
+                },
+            }
+        }
         Node::Mul(a, b) => Op::Mul(a, b),
         Node::Div(a, b) => Op::Div(a, b),
         Node::Neg(a) => Op::Neg(a),
@@ -78,6 +105,9 @@ fn operands(o: Op) -> [Option<Id>; 3] {
     match o {
         Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => [Some(a), Some(b), None],
         Op::Neg(a) | Op::Sin(a) | Op::Cos(a) | Op::Sqrt(a) => [Some(a), None, None],
+        Op::MulAdd(a, b, c) | Op::MulSub(a, b, c) | Op::NegMulAdd(a, b, c) => {
+            [Some(a), Some(b), Some(c)]
+        }
         Op::InRange(x, lo, hi) => [Some(x), Some(lo), Some(hi)],
     }
 }
@@ -90,6 +120,21 @@ pub fn float(value: f64) -> TokenStream {
     } else {
         quote!(#lit)
     }
+}
+
+/// The constant `sign·x` as a method argument (`-0.5`, no parentheses), or `None` if `x` is
+/// not a constant.
+fn argument(graph: &Graph, x: Id, sign: f64) -> Option<TokenStream> {
+    let Node::Const(bits) = graph.node(x) else {
+        return None;
+    };
+    let value = sign * f64::from_bits(bits);
+    let lit = Literal::f64_unsuffixed(value.abs());
+    Some(if value < 0.0 {
+        quote!(-#lit)
+    } else {
+        quote!(#lit)
+    })
 }
 
 /// Which nodes the straight-line computation of `roots` evaluates (through the operands as
@@ -277,6 +322,23 @@ pub fn straight_line_given(
             continue;
         }
         let get = |x: Id| names[x.index()].clone().unwrap_or_default();
+        // A literal cannot take the method call (`0.5.mul_add` has no type): the other factor
+        // does (constants are folded, so at most one factor is one).
+        let factors = |a: Id, b: Id| match graph.node(a) {
+            Node::Const(_) => (get(b), argument(graph, a, 1.0).unwrap_or_default()),
+            _ => (get(a), argument(graph, b, 1.0).unwrap_or_else(|| get(b))),
+        };
+        // The addend `sign·c` as a method argument: a literal with its sign, no parentheses.
+        let addend = |c: Id, sign: f64| {
+            argument(graph, c, sign).unwrap_or_else(|| {
+                let c = get(c);
+                if sign < 0.0 {
+                    quote!(-#c)
+                } else {
+                    c
+                }
+            })
+        };
         let (name, value) = match o {
             Op::Add(a, b) => (None, {
                 let (a, b) = (get(a), get(b));
@@ -285,6 +347,18 @@ pub fn straight_line_given(
             Op::Sub(a, b) => (None, {
                 let (a, b) = (get(a), get(b));
                 quote!(#a - #b)
+            }),
+            Op::MulAdd(a, b, c) => (None, {
+                let ((a, b), c) = (factors(a, b), addend(c, 1.0));
+                quote!(#a.mul_add(#b, #c))
+            }),
+            Op::MulSub(a, b, c) => (None, {
+                let ((a, b), c) = (factors(a, b), addend(c, -1.0));
+                quote!(#a.mul_add(#b, #c))
+            }),
+            Op::NegMulAdd(a, b, c) => (None, {
+                let ((a, b), c) = (factors(a, b), addend(c, 1.0));
+                quote!((-#a).mul_add(#b, #c))
             }),
             Op::Mul(a, b) => (None, {
                 let (a, b) = (get(a), get(b));
@@ -308,7 +382,7 @@ pub fn straight_line_given(
             }),
             Op::InRange(x, lo, hi) => (None, {
                 let (x, lo, hi) = (get(x), get(lo), get(hi));
-                quote!(if #lo <= #x && #x <= #hi { 1.0 } else { 0.0 })
+                quote!(if #lo <= #x && #x <= #hi { 1.0_f64 } else { 0.0 })
             }),
             Op::Cos(a) => (trig_name(graph, id, bindings), {
                 let a = get(a);
@@ -494,10 +568,44 @@ mod tests {
         assert!(text.contains("let q_c = q [2] ;"), "{text}");
         assert!(text.contains(". sin ()"), "the compound argument: {text}");
         assert_eq!(text.matches("sin_cos").count(), 1, "{text}");
-        // Each sine and cosine still counts as one operation (3 batched, the sum, the
-        // product, c + 1 and its sine).
-        assert_eq!(sl.operations, 7);
+        // Each sine and cosine still counts as one operation (3 batched, the product and
+        // sum fused into one, c + 1 and its sine).
+        assert!(
+            text.contains("sin_q_a . mul_add (cos_q_b , cos_q_a)"),
+            "{text}"
+        );
+        assert_eq!(sl.operations, 6);
         assert_eq!(sl.roots.len(), 2);
+    }
+
+    #[test]
+    fn sums_with_a_product_term_are_fused_multiply_adds() {
+        let mut g = Graph::new();
+        let (a, b, c, d) = (g.var("a"), g.var("b"), g.var("c"), g.var("d"));
+        let ab = g.mul(a, b);
+        let half = g.constant(0.5);
+        let c_half = g.mul(c, half);
+        let sum = g.add(ab, c); // a·b + c
+        let neg_c = g.neg(c);
+        let minus = g.add(ab, neg_c); // a·b − c
+        let neg_ab = g.neg(ab);
+        let from = g.add(d, neg_ab); // d − a·b
+        let scaled = g.add(c_half, d); // c·0.5 + d: the literal is the argument
+        let both = g.add(ab, c_half); // two products: one fused, the later one
+        let roots = [sum, minus, from, scaled, both];
+        let (text, sl) = emitted(&g, &roots);
+        let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("let t")).collect();
+        // a·b itself only for the sum of the two products, which fuses the later one, c·0.5.
+        let expected = [
+            "let t1 = q_a * q_b ;",
+            "let t2 = q_a . mul_add (q_b , q_c) ;",
+            "let t3 = q_a . mul_add (q_b , - q_c) ;",
+            "let t4 = (- q_a) . mul_add (q_b , q_d) ;",
+            "let t5 = q_c . mul_add (0.5 , q_d) ;",
+            "let t6 = q_c . mul_add (0.5 , t1) ;",
+        ];
+        assert_eq!(lines, expected, "{text}");
+        assert_eq!(sl.operations, 6, "{text}");
     }
 
     #[test]
