@@ -151,7 +151,7 @@ pub fn lu_factor(a: &mut [f64], n: usize, pivots: &mut [usize]) -> Result<(), us
             row[k] = l;
             if l != 0.0 {
                 for (x, &u) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
-                    *x -= l * u;
+                    *x = (-l).mul_add(u, *x);
                 }
             }
         }
@@ -166,16 +166,18 @@ pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
     }
     for i in 1..n {
         let row = &lu[i * n..i * n + i];
-        let s: f64 = row.iter().zip(&b[..i]).map(|(l, x)| l * x).sum();
+        let s = row
+            .iter()
+            .zip(&b[..i])
+            .fold(-0.0, |s, (l, x)| l.mul_add(*x, s));
         b[i] -= s;
     }
     for i in (0..n).rev() {
         let row = &lu[i * n..(i + 1) * n];
-        let s: f64 = row[i + 1..]
+        let s = row[i + 1..]
             .iter()
             .zip(&b[i + 1..])
-            .map(|(u, x)| u * x)
-            .sum();
+            .fold(-0.0, |s, (u, x)| u.mul_add(*x, s));
         b[i] = (b[i] - s) / row[i];
     }
 }
@@ -186,8 +188,8 @@ pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
 ///
 /// Row `i` of `L y = b` subtracts `Σ_{j<i} L_ij·y_j`. Here each row keeps its running sum in
 /// `sums[i]` and, as soon as `y_j` is known, every later row adds its term `L_ij·y_j`: the
-/// same additions in the same order per row as [`lu_solve`] (from −0.0, as `Iterator::sum`),
-/// so the same `y`; but one `j`'s additions are independent of each other, where a row's dot
+/// same fused multiply-adds in the same order per row as [`lu_solve`] (from −0.0), so the
+/// same `y`; but one `j`'s additions are independent of each other, where a row's dot
 /// product is one chain of dependent additions. `U x = y` likewise, from the last row up: row
 /// `i`'s sum `Σ_{j>i} U_ij·x_j` is then taken in decreasing `j`, so `x` can differ from
 /// [`lu_solve`]'s in the last bits. `sums` is scratch of `n`.
@@ -213,7 +215,7 @@ pub fn lu_solve_by_columns(
         let bj = b[j];
         let column = &lu_columns[j * n + j + 1..(j + 1) * n];
         for (s, l) in sums[j + 1..].iter_mut().zip(column) {
-            *s += l * bj;
+            *s = l.mul_add(bj, *s);
         }
     }
     sums.fill(-0.0);
@@ -222,7 +224,7 @@ pub fn lu_solve_by_columns(
         let xj = (b[j] - sums[j]) / column[j];
         b[j] = xj;
         for (s, u) in sums[..j].iter_mut().zip(column) {
-            *s += u * xj;
+            *s = u.mul_add(xj, *s);
         }
     }
 }

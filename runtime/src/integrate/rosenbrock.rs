@@ -495,10 +495,10 @@ impl RosenbrockW {
     }
 }
 
-/// `y += a x`.
+/// `y += a x`, each element one fused multiply-add.
 fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
     for (y, x) in y.iter_mut().zip(x) {
-        *y += a * x;
+        *y = a.mul_add(*x, *y);
     }
 }
 

@@ -630,8 +630,9 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                 let entries = &jac.arm_entries[jac.arm_offsets[i]..jac.arm_offsets[i + 1]];
                 for &(k, rk) in entries {
                     let row = &mut jac.from_q[k * n..(k + 1) * n];
+                    let beta_rk = beta * rk;
                     for &(l, rl) in entries {
-                        row[l] += beta * rk * rl;
+                        row[l] = beta_rk.mul_add(rl, row[l]);
                     }
                 }
             }
@@ -640,7 +641,7 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
                 .iter_mut()
                 .zip(jac.mass.iter().zip(&jac.damping).zip(&jac.from_q))
             {
-                *a = m - c * (d + b);
+                *a = (-c).mul_add(d + b, *m);
             }
             transpose(&jac.from_q, n, &mut jac.from_q_t);
             lu_factor(&mut jac.lu, n, &mut jac.pivots).map_err(|k| {
@@ -669,20 +670,20 @@ impl LinearlyImplicitOde for MusculoskeletalOde<'_> {
         for (k, bounds) in jac.crossing_offsets.windows(2).enumerate() {
             let mut r = jac.rhs[k];
             for &(i, arm) in &jac.crossing[bounds[0]..bounds[1]] {
-                r += arm * jac.tendon_terms[i];
+                r = arm.mul_add(jac.tendon_terms[i], r);
             }
             jac.rhs[k] = r;
         }
         lu_solve_by_columns(&jac.lu_columns, n, &jac.pivots, &mut jac.rhs, &mut jac.sums);
         vu.copy_from_slice(&jac.rhs);
         for (q, u) in vq.iter_mut().zip(vu.iter()) {
-            *q += c * u;
+            *q = c.mul_add(*u, *q);
         }
         let offsets = jac.arm_offsets.windows(2);
         for (((bounds, f), g), v_l) in offsets.zip(&jac.coupling).zip(&jac.g_l_ce).zip(vl) {
             let entries = &jac.arm_entries[bounds[0]..bounds[1]];
-            let arm_zq: f64 = entries.iter().map(|&(k, r)| r * vq[k]).sum();
-            *v_l = g * (*v_l - f[2] * arm_zq);
+            let arm_zq = entries.iter().fold(-0.0, |s, &(k, r)| r.mul_add(vq[k], s));
+            *v_l = g * (-f[2]).mul_add(arm_zq, *v_l);
         }
         for (z, g) in va.iter_mut().zip(&jac.g_activation) {
             *z *= g;
@@ -698,8 +699,9 @@ fn muscle_probe_step(p: &MuscleParams) -> f64 {
 }
 
 /// `out = a·x + b·y` for square `n × n` matrices `a` and `b` given transposed
-/// (`a_t[j·n + r] = a[r][j]`), each row's two sums taken in column order from −0.0, as
-/// `Iterator::sum` takes them (`out[r] = Σ_j a[r][j]·x[j] + Σ_j b[r][j]·y[j]`, the same bits).
+/// (`a_t[j·n + r] = a[r][j]`), each row's two sums taken in column order from −0.0 with each
+/// term one fused multiply-add (`out[r] = Σ_j a[r][j]·x[j] + Σ_j b[r][j]·y[j]`, the bits of
+/// the row's own dot products taken that way).
 /// Eight rows at a time: the loop over a block's rows has no reduction in it, so it runs in
 /// SIMD lanes where a row's dot product cannot (its order fixes the result).
 fn two_products(a_t: &[f64], x: &[f64], b_t: &[f64], y: &[f64], out: &mut [f64]) {
@@ -712,8 +714,8 @@ fn two_products(a_t: &[f64], x: &[f64], b_t: &[f64], y: &[f64], out: &mut [f64])
             let a: &[f64; ROWS] = a_t[j * n + r0..j * n + r0 + ROWS].try_into().expect("rows");
             let b: &[f64; ROWS] = b_t[j * n + r0..j * n + r0 + ROWS].try_into().expect("rows");
             for l in 0..ROWS {
-                s[l] += a[l] * x[j];
-                t[l] += b[l] * y[j];
+                s[l] = a[l].mul_add(x[j], s[l]);
+                t[l] = b[l].mul_add(y[j], t[l]);
             }
         }
         for l in 0..ROWS {
@@ -724,8 +726,8 @@ fn two_products(a_t: &[f64], x: &[f64], b_t: &[f64], y: &[f64], out: &mut [f64])
     for r in r0..n {
         let (mut s, mut t) = (-0.0, -0.0);
         for j in 0..n {
-            s += a_t[j * n + r] * x[j];
-            t += b_t[j * n + r] * y[j];
+            s = a_t[j * n + r].mul_add(x[j], s);
+            t = b_t[j * n + r].mul_add(y[j], t);
         }
         out[r] = s + t;
     }
@@ -756,13 +758,17 @@ mod tests {
             transpose(&b, n, &mut b_t);
             let mut out = vec![0.0; n];
             two_products(&a_t, &x, &b_t, &y, &mut out);
-            let dot = |m: &[f64], v: &[f64]| m.iter().zip(v).map(|(p, q)| p * q).sum::<f64>();
+            let dot = |m: &[f64], v: &[f64]| {
+                m.iter()
+                    .zip(v)
+                    .fold(-0.0, |s: f64, (p, q)| p.mul_add(*q, s))
+            };
             for r in 0..n {
                 let expected = dot(&a[r * n..(r + 1) * n], &x) + dot(&b[r * n..(r + 1) * n], &y);
                 assert_eq!(out[r].to_bits(), expected.to_bits(), "n {n} row {r}");
             }
         }
-        // All-zero products with negative zeros: the sums' sign of zero as Iterator::sum's.
+        // All-zero products with negative zeros: the sums' sign of zero as a sum from −0.0.
         let (a_t, x) = (vec![-0.0; 64], vec![1.0; 8]);
         let mut out = vec![1.0; 8];
         two_products(&a_t, &x, &a_t, &x, &mut out);
