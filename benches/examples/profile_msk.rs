@@ -1,6 +1,8 @@
 //! A fixed workload for instruction-counting profilers (`valgrind --tool=callgrind`), which
-//! count repeatably on a loaded machine where timings do not: `cargo build --release -p
-//! nmsim-benches --example profile_msk`, then `valgrind --tool=callgrind
+//! count repeatably on a loaded machine where timings do not: `RUSTFLAGS="-C
+//! target-cpu=x86-64-v3" cargo build --release -p nmsim-benches --example profile_msk` (AVX2
+//! and FMA, which valgrind runs; a generic x86-64 build turns every `f64::mul_add` into a libm
+//! call), then `valgrind --tool=callgrind
 //! target/release/examples/profile_msk derivative 1000` (1000 kudo2seg state derivatives at
 //! the criterion benchmark's state) or `... simulate` (the 1.68 s simulation at the default
 //! settings, as in `benches/benches/musculoskeletal.rs`; prints its step statistics). Optional
