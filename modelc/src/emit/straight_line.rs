@@ -114,11 +114,11 @@ fn operands(o: Op) -> [Option<Id>; 3] {
 
 /// A float literal that round-trips exactly, in parentheses when negative.
 pub fn float(value: f64) -> TokenStream {
-    let lit = Literal::f64_unsuffixed(value.abs());
+    let lit = signed_literal(value);
     if value < 0.0 {
-        quote!((-#lit))
+        quote!((#lit))
     } else {
-        quote!(#lit)
+        lit
     }
 }
 
@@ -128,13 +128,17 @@ fn argument(graph: &Graph, x: Id, sign: f64) -> Option<TokenStream> {
     let Node::Const(bits) = graph.node(x) else {
         return None;
     };
-    let value = sign * f64::from_bits(bits);
+    Some(signed_literal(sign * f64::from_bits(bits)))
+}
+
+/// `value` as a literal that round-trips exactly, with its sign and without parentheses.
+fn signed_literal(value: f64) -> TokenStream {
     let lit = Literal::f64_unsuffixed(value.abs());
-    Some(if value < 0.0 {
+    if value < 0.0 {
         quote!(-#lit)
     } else {
         quote!(#lit)
-    })
+    }
 }
 
 /// Which nodes the straight-line computation of `roots` evaluates (through the operands as
