@@ -157,3 +157,69 @@ fn kudo2seg_hip_acts_like_the_gait2392_groups() {
     }
     assert_eq!(sys.total_mass(), base.total_mass());
 }
+
+/// kudo2seg_hip10, the first step of the homotopy to the corrected hips (models/blend_hip_paths.py:
+/// the four muscles' points and lengths 10 % of the way from kudo2seg's to kudo2seg_hip's),
+/// moves their capacities about a tenth of the way too: within 15 % of the whole move (plus
+/// 1 N·m) of it. Moment arms are not linear in the points: the largest departure, ADDMA's
+/// adduction at neutral (180.1 N·m against a tenth of the way's 174.9, from 179.1 to 136.6),
+/// has not moved yet. The other 82 muscles are exactly kudo2seg's.
+#[test]
+fn kudo2seg_hip10_is_a_tenth_of_the_way_to_kudo2seg_hip() {
+    let blend = model("kudo2seg_hip10");
+    let (base, hip) = (model("kudo2seg"), model("kudo2seg_hip"));
+    let mut largest = 0.0f64;
+    for (m, pose, _) in GAIT2392_GROUPS {
+        for m in [
+            m.to_string(),
+            format!("{}_l", m.strip_suffix("_r").unwrap()),
+        ] {
+            let (got, from, to) = (
+                capacity(blend, &m, pose),
+                capacity(base, &m, pose),
+                capacity(hip, &m, pose),
+            );
+            for k in 0..3 {
+                let expected = 0.9 * from[k] + 0.1 * to[k];
+                let miss = (got[k] - expected).abs();
+                largest = largest.max(miss);
+                assert!(
+                    miss <= 0.15 * (to[k] - from[k]).abs() + 1.0,
+                    "{m} {pose:?} {}: {:.2} N m, a tenth of the way {expected:.2} ({:.1} -> {:.1})",
+                    HIP[k],
+                    got[k],
+                    from[k],
+                    to[k]
+                );
+            }
+        }
+    }
+    eprintln!("largest departure from a tenth of the way: {largest:.3} N m");
+    assert_eq!(blend.muscle_names(), base.muscle_names());
+    let n = base.n_q();
+    let q: Vec<f64> = (0..n).map(|k| 0.05 * ((k as f64) * 0.7).sin()).collect();
+    let lengths = |sys: &dyn System| {
+        let n_m = sys.muscle_names().len();
+        let (mut l, mut v) = (vec![0.0; n_m], vec![0.0; n_m]);
+        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+        sys.muscle_paths(&q, &vec![0.0; n], &mut l, &mut v, &mut lines);
+        l
+    };
+    let changed = ["GMAXI", "GMEDI", "GMINI", "ADDMA"];
+    for ((name, a), b) in base
+        .muscle_names()
+        .iter()
+        .zip(lengths(blend))
+        .zip(lengths(base))
+    {
+        if !changed.iter().any(|c| name.starts_with(c)) {
+            assert_eq!(a, b, "{name}");
+        }
+    }
+    for (a, b) in blend.muscle_params().iter().zip(base.muscle_params()) {
+        assert_eq!(
+            (a.fmax, a.fast_twitch_fraction, a.mass),
+            (b.fmax, b.fast_twitch_fraction, b.mass)
+        );
+    }
+}
