@@ -17,11 +17,11 @@ pub struct BundledWalk {
 pub const BEST_STIMULATION: &str = "best_stimulation.csv";
 
 /// The bundled result: the thesis's parametrisation of kudo2seg on the thesis's objective,
-/// optimised by `nmsim optimize optimizations/kudo2seg-thesis-fast8/config.toml` (the
-/// last run of the chain in `optimizations/README.md`; scored with the integrator stopped at
-/// the pulse edges). Changing the bundled result is changing this one constant.
+/// optimised by `nmsim optimize optimizations/kudo2seg-thesis-accurate/config.toml` (the
+/// last run of the chain in `optimizations/README.md`; scored at rtol 1e-4 with the integrator
+/// stopped at the pulse edges). Changing the bundled result is changing this one constant.
 pub const BUNDLED_WALK: BundledWalk = BundledWalk {
-    config: "optimizations/kudo2seg-thesis-fast8/config.toml",
+    config: "optimizations/kudo2seg-thesis-accurate/config.toml",
 };
 
 impl BundledWalk {
