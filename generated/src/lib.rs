@@ -17,6 +17,8 @@ pub mod kudo2seg_hip;
 #[rustfmt::skip]
 pub mod kudo2seg_hip10;
 #[rustfmt::skip]
+pub mod kudo2seg_hip20;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -37,6 +39,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &kudo2seg::Kudo2seg,
         &kudo2seg_hip::Kudo2segHip,
         &kudo2seg_hip10::Kudo2segHip10,
+        &kudo2seg_hip20::Kudo2segHip20,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,
