@@ -19,6 +19,8 @@ pub mod kudo2seg_hip10;
 #[rustfmt::skip]
 pub mod kudo2seg_hip20;
 #[rustfmt::skip]
+pub mod kudo2seg_hip30;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -40,6 +42,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &kudo2seg_hip::Kudo2segHip,
         &kudo2seg_hip10::Kudo2segHip10,
         &kudo2seg_hip20::Kudo2segHip20,
+        &kudo2seg_hip30::Kudo2segHip30,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,

@@ -169,7 +169,11 @@ fn kudo2seg_hip_acts_like_the_gait2392_groups() {
 #[test]
 fn the_homotopy_models_move_monotonically_to_kudo2seg_hip() {
     let (base, hip) = (model("kudo2seg"), model("kudo2seg_hip"));
-    let steps = [("kudo2seg_hip10", 0.1), ("kudo2seg_hip20", 0.2)];
+    let steps = [
+        ("kudo2seg_hip10", 0.1),
+        ("kudo2seg_hip20", 0.2),
+        ("kudo2seg_hip30", 0.3),
+    ];
     for (m, pose, _) in GAIT2392_GROUPS {
         for m in [
             m.to_string(),
