@@ -23,6 +23,8 @@ pub mod kudo2seg_hip30;
 #[rustfmt::skip]
 pub mod kudo2seg_hip40;
 #[rustfmt::skip]
+pub mod kudo2seg_hip50;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -46,6 +48,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &kudo2seg_hip20::Kudo2segHip20,
         &kudo2seg_hip30::Kudo2segHip30,
         &kudo2seg_hip40::Kudo2segHip40,
+        &kudo2seg_hip50::Kudo2segHip50,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,
