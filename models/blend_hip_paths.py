@@ -11,9 +11,18 @@ import sys
 import tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-lam = float(sys.argv[1]); name = sys.argv[2]
-base = tomllib.load(open(os.path.join(HERE, 'kudo2seg.toml'),'rb'))
-hip = tomllib.load(open(os.path.join(HERE, 'kudo2seg_hip.toml'),'rb'))
+if len(sys.argv) != 3 or not 0.0 < float(sys.argv[1]) < 1.0:
+    sys.exit("usage: python3 models/blend_hip_paths.py LAMBDA NAME   (0 < LAMBDA < 1)")
+lam, name = float(sys.argv[1]), sys.argv[2]
+
+
+def load(file):
+    with open(os.path.join(HERE, file), 'rb') as f:
+        return tomllib.load(f)
+
+
+base = load('kudo2seg.toml')
+hip = load('kudo2seg_hip.toml')
 bm = {m['name']: m for m in base['muscles']}
 out = []
 pct = round(lam*100)
@@ -46,4 +55,5 @@ for m in hip['muscles']:
         s += f"  {{ body = \"{pb['body']}\", position = [{pos}] }},\n"
     s += "]\n"
     out.append(s)
-open(os.path.join(HERE, f'{name}.toml'), 'w').write(''.join(out))
+with open(os.path.join(HERE, f'{name}.toml'), 'w') as f:
+    f.write(''.join(out))

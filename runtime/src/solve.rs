@@ -159,6 +159,12 @@ pub fn lu_factor(a: &mut [f64], n: usize, pivots: &mut [usize]) -> Result<(), us
     Ok(())
 }
 
+/// `Σ_j a_j·b_j` in index order from −0.0, each term one fused multiply-add: the dot product
+/// the substitutions here take (and the order the column-wise ones reproduce).
+pub fn fused_dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(-0.0, |s, (x, y)| x.mul_add(*y, s))
+}
+
 /// Solve `A x = b` in place with the factors of [`lu_factor`].
 pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
     for (k, &p) in pivots.iter().enumerate() {
@@ -166,19 +172,11 @@ pub fn lu_solve(lu: &[f64], n: usize, pivots: &[usize], b: &mut [f64]) {
     }
     for i in 1..n {
         let row = &lu[i * n..i * n + i];
-        let s = row
-            .iter()
-            .zip(&b[..i])
-            .fold(-0.0, |s, (l, x)| l.mul_add(*x, s));
-        b[i] -= s;
+        b[i] -= fused_dot(row, &b[..i]);
     }
     for i in (0..n).rev() {
         let row = &lu[i * n..(i + 1) * n];
-        let s = row[i + 1..]
-            .iter()
-            .zip(&b[i + 1..])
-            .fold(-0.0, |s, (u, x)| u.mul_add(*x, s));
-        b[i] = (b[i] - s) / row[i];
+        b[i] = (b[i] - fused_dot(&row[i + 1..], &b[i + 1..])) / row[i];
     }
 }
 

@@ -77,13 +77,7 @@ fn capacity(sys: &dyn System, m: &str, pose: Pose) -> [f64; 3] {
         q[index(sys.coordinate_names(), &side("hip_flexion_r"))] = 30f64.to_radians();
     }
     let i = index(sys.muscle_names(), m);
-    let length = |q: &[f64]| {
-        let n_m = sys.muscle_names().len();
-        let (mut l, mut v) = (vec![0.0; n_m], vec![0.0; n_m]);
-        let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
-        sys.muscle_paths(q, &vec![0.0; n], &mut l, &mut v, &mut lines);
-        l[i]
-    };
+    let length = |q: &[f64]| path_lengths(sys, q)[i];
     let fmax = sys.muscle_params()[i].fmax;
     HIP.map(|c| {
         let k = index(sys.coordinate_names(), &side(c));
@@ -93,6 +87,15 @@ fn capacity(sys: &dyn System, m: &str, pose: Pose) -> [f64; 3] {
         minus[k] -= h;
         -fmax * (length(&plus) - length(&minus)) / (2.0 * h)
     })
+}
+
+/// Every muscle's path length (m) at coordinates `q`, at rest.
+fn path_lengths(sys: &dyn System, q: &[f64]) -> Vec<f64> {
+    let n_m = sys.muscle_names().len();
+    let (mut l, mut v) = (vec![0.0; n_m], vec![0.0; n_m]);
+    let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
+    sys.muscle_paths(q, &vec![0.0; q.len()], &mut l, &mut v, &mut lines);
+    l
 }
 
 fn model(name: &str) -> &'static dyn System {
@@ -213,27 +216,22 @@ fn the_homotopy_models_move_monotonically_to_kudo2seg_hip() {
             }
         }
     }
+    let q: Vec<f64> = (0..base.n_q())
+        .map(|k| 0.05 * ((k as f64) * 0.7).sin())
+        .collect();
+    let base_lengths = path_lengths(base, &q);
+    let changed = ["GMAXI", "GMEDI", "GMINI", "ADDMA"];
     for (name, _) in steps {
         let blend = model(name);
         assert_eq!(blend.muscle_names(), base.muscle_names());
-        let n = base.n_q();
-        let q: Vec<f64> = (0..n).map(|k| 0.05 * ((k as f64) * 0.7).sin()).collect();
-        let lengths = |sys: &dyn System| {
-            let n_m = sys.muscle_names().len();
-            let (mut l, mut v) = (vec![0.0; n_m], vec![0.0; n_m]);
-            let mut lines = vec![[0.0; 6]; sys.muscle_segments()];
-            sys.muscle_paths(&q, &vec![0.0; n], &mut l, &mut v, &mut lines);
-            l
-        };
-        let changed = ["GMAXI", "GMEDI", "GMINI", "ADDMA"];
         for ((muscle, a), b) in base
             .muscle_names()
             .iter()
-            .zip(lengths(blend))
-            .zip(lengths(base))
+            .zip(path_lengths(blend, &q))
+            .zip(&base_lengths)
         {
             if !changed.iter().any(|c| muscle.starts_with(c)) {
-                assert_eq!(a, b, "{name} {muscle}");
+                assert_eq!(a, *b, "{name} {muscle}");
             }
         }
         for (a, b) in blend.muscle_params().iter().zip(base.muscle_params()) {

@@ -737,6 +737,7 @@ fn two_products(a_t: &[f64], x: &[f64], b_t: &[f64], y: &[f64], out: &mut [f64])
 mod tests {
     use super::*;
     use crate::contact::{contact_force, THESIS};
+    use crate::solve::fused_dot;
 
     #[test]
     fn two_products_are_the_row_dot_products_bit_for_bit() {
@@ -758,13 +759,9 @@ mod tests {
             transpose(&b, n, &mut b_t);
             let mut out = vec![0.0; n];
             two_products(&a_t, &x, &b_t, &y, &mut out);
-            let dot = |m: &[f64], v: &[f64]| {
-                m.iter()
-                    .zip(v)
-                    .fold(-0.0, |s: f64, (p, q)| p.mul_add(*q, s))
-            };
             for r in 0..n {
-                let expected = dot(&a[r * n..(r + 1) * n], &x) + dot(&b[r * n..(r + 1) * n], &y);
+                let expected =
+                    fused_dot(&a[r * n..(r + 1) * n], &x) + fused_dot(&b[r * n..(r + 1) * n], &y);
                 assert_eq!(out[r].to_bits(), expected.to_bits(), "n {n} row {r}");
             }
         }
