@@ -1,7 +1,8 @@
 //! The simulation driver (`runtime::simulation`): every method and output grid on an analytic
 //! case, runs as pure functions of their inputs (one simulator reused, and threads, give the
 //! same rows bit for bit), divergence named by state variable with the last good state kept,
-//! the sink stopping a run, and refused settings.
+//! the sink stopping a run, a sink given the accepted steps (the same rows bit for bit, a
+//! jump's both sides, an exact integral across it), and refused settings.
 
 mod musculoskeletal_leg;
 
@@ -13,7 +14,8 @@ use runtime::musculoskeletal::{
     initial_state, MusculoskeletalOde, Outputs, ProfileStimulation, Recording, Support,
 };
 use runtime::simulation::{
-    simulate, Method, Model, Output, Row, Settings, SimulationError, Simulator,
+    simulate, Method, Model, Output, Row, Settings, SimulationError, SimulationStats, Simulator,
+    Sink,
 };
 use runtime::stimulation::StimulationProfile;
 
@@ -207,8 +209,10 @@ fn rows_carry_the_models_outputs_at_the_rows_state() {
 }
 
 /// `x' = 0` before `jump`, `1` after: a right-hand side with one jump, declared as a breakpoint.
+/// Rows carry the rate.
 struct Switch {
     jump: f64,
+    rate: f64,
 }
 
 impl Ode for Switch {
@@ -222,16 +226,17 @@ impl Ode for Switch {
 }
 
 impl Model for Switch {
-    type Outputs = ();
+    type Outputs = f64;
     fn model_name(&self) -> &str {
         "switch"
     }
     fn state_name(&self, _i: usize) -> String {
         "x".to_string()
     }
-    fn observe(&mut self, t: f64, x: &[f64], rate: &mut [f64]) -> Result<&(), OdeError> {
+    fn observe(&mut self, t: f64, x: &[f64], rate: &mut [f64]) -> Result<&f64, OdeError> {
         self.derivative(t, x, rate)?;
-        Ok(&())
+        self.rate = rate[0];
+        Ok(&self.rate)
     }
     fn breakpoints(&self, t0: f64, t1: f64, out: &mut Vec<f64>) {
         if t0 < self.jump && self.jump < t1 {
@@ -243,14 +248,17 @@ impl Model for Switch {
 #[test]
 fn stopping_at_breakpoints_integrates_across_a_jump_exactly_without_rejections() {
     let run = |stop: bool| {
-        let mut m = Switch { jump: 0.0137 };
+        let mut m = Switch {
+            jump: 0.0137,
+            rate: 0.0,
+        };
         let mut x = [0.0];
         let mut s = settings(Method::DormandPrince, Output::Interval(0.01), 0.03);
         s.rtol = 1e-6;
         s.atol = 1e-9;
         s.stop_at_breakpoints = stop;
         let mut rows = Vec::new();
-        let stats = simulate(&mut m, &mut x, &s, &mut |r: Row<()>| {
+        let stats = simulate(&mut m, &mut x, &s, &mut |r: Row<f64>| {
             rows.push((r.t, r.state[0]));
             ControlFlow::Continue(())
         })
@@ -270,6 +278,102 @@ fn stopping_at_breakpoints_integrates_across_a_jump_exactly_without_rejections()
     // Without the stop, a step across the jump is rejected until one ends near it.
     assert!(plain_stats.rejected > 0, "{plain_stats:?}");
     assert!((plain - 0.0163).abs() > (stopped - 0.0163).abs());
+}
+
+/// A sink that keeps the rows and, when `steps`, the accepted steps between them: each
+/// sample's time, state and outputs, and which it was.
+struct Samples<O: Clone> {
+    steps: bool,
+    rows: Vec<(f64, Vec<f64>, O)>,
+    /// Rows and steps in the order received: `(t, is_row, outputs)`.
+    all: Vec<(f64, bool, O)>,
+}
+
+impl<O: Clone> Samples<O> {
+    fn new(steps: bool) -> Self {
+        Samples {
+            steps,
+            rows: Vec::new(),
+            all: Vec::new(),
+        }
+    }
+
+    /// The trapezoid of a scalar output over every sample received.
+    fn trapezoid(&self, f: impl Fn(&O) -> f64) -> f64 {
+        self.all
+            .windows(2)
+            .map(|w| 0.5 * (f(&w[0].2) + f(&w[1].2)) * (w[1].0 - w[0].0))
+            .sum()
+    }
+}
+
+impl<O: Clone> Sink<O> for Samples<O> {
+    fn row(&mut self, row: Row<'_, O>) -> ControlFlow<()> {
+        self.rows
+            .push((row.t, row.state.to_vec(), row.outputs.clone()));
+        self.all.push((row.t, true, row.outputs.clone()));
+        ControlFlow::Continue(())
+    }
+    fn wants_steps(&self) -> bool {
+        self.steps
+    }
+    fn step(&mut self, step: Row<'_, O>) -> ControlFlow<()> {
+        assert!(self.steps, "steps given to a sink that did not ask");
+        self.all.push((step.t, false, step.outputs.clone()));
+        ControlFlow::Continue(())
+    }
+}
+
+#[test]
+fn a_sink_given_the_steps_sees_both_sides_of_a_jump_and_integrates_across_it_exactly() {
+    // ∫ x' dt over [0, 0.03] with x' jumping from 0 to 1 at `jump` is 0.03 − jump. The
+    // trapezoid of the rate over the 10 ms rows misses it by up to half a row's jump; over the
+    // steps and the jump's both sides it is exact, with the jump between rows, on a row, or a
+    // few ulps either side of one.
+    for jump in [0.0137, 0.02, 0.02 - 3e-12, 0.02 + 3e-12] {
+        for method in [Method::DormandPrince, Method::Rk4 { step: 0.004 }] {
+            let run = |steps: bool| {
+                let mut m = Switch { jump, rate: 0.0 };
+                let mut x = [0.0];
+                let mut s = settings(method, Output::Interval(0.01), 0.03);
+                s.rtol = 1e-6;
+                s.atol = 1e-9;
+                s.stop_at_breakpoints = true;
+                let mut sink = Samples::new(steps);
+                let stats = simulate(&mut m, &mut x, &s, &mut sink).unwrap();
+                (sink, stats, x[0])
+            };
+            let (rows_only, plain, x_plain) = run(false);
+            let (stepped, with_steps, x_stepped) = run(true);
+            let what = format!("{method:?}, jump at {jump}");
+            assert_eq!(rows_only.rows, stepped.rows, "{what}");
+            assert_eq!(x_plain, x_stepped, "{what}");
+            assert!(
+                (x_stepped - (0.03 - jump)).abs() < 1e-11,
+                "{what}: {x_stepped}"
+            );
+            assert_eq!(rows_only.all.len(), 4, "{what}");
+            let times: Vec<f64> = stepped.all.iter().map(|s| s.0).collect();
+            assert!(times.windows(2).all(|w| w[0] < w[1]), "{what}: {times:?}");
+            let at_jump: Vec<f64> = stepped
+                .all
+                .iter()
+                .filter(|s| (s.0 - jump).abs() < 1e-9)
+                .map(|s| s.2)
+                .collect();
+            assert_eq!(at_jump, [0.0, 1.0], "{what}: {:?}", stepped.all);
+            let exact = 0.03 - jump;
+            let stepped_integral = stepped.trapezoid(|r| *r);
+            assert!(
+                (stepped_integral - exact).abs() < 1e-11,
+                "{what}: {stepped_integral}"
+            );
+            if jump == 0.0137 {
+                assert!((rows_only.trapezoid(|r| *r) - exact).abs() > 1e-3, "{what}");
+            }
+            assert_eq!(with_steps.accepted, plain.accepted, "{what}");
+        }
+    }
 }
 
 /// The hand-made leg standing on a support, driven by one profile on every muscle.
@@ -292,6 +396,79 @@ fn leg_run(
     let mut recording = Recording::new(&ode);
     simulator.run(&mut ode, &mut x, &mut recording)?;
     Ok(recording)
+}
+
+#[test]
+fn a_sink_given_the_steps_gets_the_same_rows_bit_for_bit() {
+    // The musculoskeletal leg under a stimulation with jumps, with the walking optimiser's
+    // Rosenbrock-W settings (a new W every step, and one kept for four) and Dormand-Prince:
+    // the steps' evaluations are the next steps' starting rates, so the rows are the same bit
+    // for bit, and the only extra evaluations are the jumps' left sides.
+    let leg = Leg::new();
+    let mut q = Leg::neutral_q().to_vec();
+    q[1] -= 0.006;
+    let x0 = initial_state(&leg, &q, &[0.0; 6], &[0.05; 4]).unwrap().x;
+    // Jumps at 0.0237 and 0.2237 (between rows) and 0.1 (on a row).
+    let profile = StimulationProfile::new(0.0237, 0.1, 0.6, 0.2);
+    for (method, reuse) in [
+        (Method::RosenbrockW, 1),
+        (Method::RosenbrockW, 4),
+        (Method::DormandPrince, 1),
+    ] {
+        let s = Settings {
+            method,
+            output: Output::Interval(0.01),
+            jacobian_reuse: reuse,
+            stop_at_breakpoints: true,
+            ..Settings::musculoskeletal(0.25)
+        };
+        let run = |steps: bool| -> (Samples<Outputs>, SimulationStats) {
+            let mut ode =
+                MusculoskeletalOde::new(&leg, Box::new(ProfileStimulation::uniform(4, profile)));
+            ode.support =
+                Support::on_coordinates(&leg, &["pelvis_tx", "pelvis_tilt"], &q, 2e4, 1e3).unwrap();
+            let mut x = x0.clone();
+            let mut sink = Samples::new(steps);
+            let stats = simulate(&mut ode, &mut x, &s, &mut sink).unwrap();
+            (sink, stats)
+        };
+        let (plain, plain_stats) = run(false);
+        let (stepped, stats) = run(true);
+        assert_eq!(plain.rows.len(), 26);
+        for (a, b) in plain.rows.iter().zip(&stepped.rows) {
+            assert_eq!(a.0, b.0);
+            assert_eq!(a.1, b.1, "{method:?} reuse {reuse} at t = {}", a.0);
+            assert_eq!(a.2.udot, b.2.udot);
+        }
+        assert_eq!(stats.accepted, plain_stats.accepted);
+        assert_eq!(stats.rejected, plain_stats.rejected);
+        // Every jump seen from both sides: consecutive samples 2e-12 s apart (the near
+        // side an evaluation of its own when it is a step, not a row).
+        let sides: Vec<_> = stepped
+            .all
+            .windows(2)
+            .filter(|w| w[1].0 - w[0].0 < 1e-9)
+            .map(|w| (w[0].1, w[1].1))
+            .collect();
+        assert_eq!(sides.len(), 3, "{method:?}: {sides:?}");
+        let near_side_steps = sides.iter().filter(|(row, _)| !row).count();
+        if matches!(method, Method::RosenbrockW) {
+            assert_eq!(
+                stats.evaluations,
+                plain_stats.evaluations + near_side_steps,
+                "{method:?} reuse {reuse}"
+            );
+        }
+        let steps = stepped.all.len() - stepped.rows.len();
+        // Every accepted step is a row, a step, or the near side of a jump between rows (whose
+        // far side is a step too); a jump on a row adds one side as a step.
+        assert_eq!(
+            steps,
+            stats.accepted - (stepped.rows.len() - 1) + sides.len(),
+            "{method:?} reuse {reuse}"
+        );
+        assert!(steps > 2 * stepped.rows.len(), "{steps} steps");
+    }
 }
 
 #[test]

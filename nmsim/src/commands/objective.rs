@@ -267,6 +267,62 @@ pub struct Integration {
     pub steps: Option<(usize, usize)>,
 }
 
+/// The sink of [`simulate_walk_observed`]: the objective's recorder, given the rows and the
+/// integrator's steps (the energy samples), ending the simulation at the first row past the
+/// evaluation budget or below the fall height (the objective's fraction of the first row's
+/// pelvis height).
+struct WalkSink<'a, 'b> {
+    recorder: TrajectoryRecorder<'a>,
+    fall_fraction: f64,
+    /// The fall height: the fraction of the first row's pelvis height.
+    fall_height: Option<f64>,
+    min_height: f64,
+    budget: Option<u64>,
+    count: &'b AtomicU64,
+    over_budget: bool,
+    observe: &'b mut dyn FnMut(&Row<'_, Outputs>),
+    observe_step: &'b mut dyn FnMut(&Row<'_, Outputs>),
+}
+
+impl Sink<Outputs> for WalkSink<'_, '_> {
+    fn row(&mut self, row: Row<'_, Outputs>) -> ControlFlow<()> {
+        (self.observe)(&row);
+        self.recorder.record(row.t, row.state, row.outputs);
+        let height = self
+            .recorder
+            .trajectory
+            .pelvis_height
+            .last()
+            .copied()
+            .unwrap_or(0.0);
+        self.min_height = self.min_height.min(height);
+        let limit = *self.fall_height.get_or_insert(self.fall_fraction * height);
+        // The budget is looked at on the rows only, as the fall.
+        if self
+            .budget
+            .is_some_and(|b| self.count.load(Ordering::Relaxed) > b)
+        {
+            self.over_budget = true;
+            return ControlFlow::Break(());
+        }
+        if height < limit {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+
+    fn wants_steps(&self) -> bool {
+        true
+    }
+
+    fn step(&mut self, step: Row<'_, Outputs>) -> ControlFlow<()> {
+        (self.observe_step)(&step);
+        self.recorder.record_step(step.t, step.state, step.outputs);
+        ControlFlow::Continue(())
+    }
+}
+
 /// Counts the derivative evaluations of a simulation (its stimulation is asked once per
 /// evaluation), for [`simulate_walk`]'s budget.
 struct Counted<'a> {
@@ -310,10 +366,13 @@ pub fn simulate_walk(
         objective,
         budget,
         &mut |_| {},
+        &mut |_| {},
     )
 }
 
-/// [`simulate_walk`], handing every row to `observe` as well (`nmsim walk` keeps them all).
+/// [`simulate_walk`], handing every row to `observe` as well (`nmsim walk` keeps them all), and
+/// every accepted integrator step between rows to `observe_step` (the objective's energy
+/// samples, [`runtime::walking::Trajectory::energy_times`]).
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_walk_observed(
     sys: &dyn System,
@@ -324,40 +383,38 @@ pub fn simulate_walk_observed(
     objective: &ObjectiveSettings,
     budget: Option<u64>,
     observe: &mut dyn FnMut(&Row<'_, Outputs>),
+    observe_step: &mut dyn FnMut(&Row<'_, Outputs>),
 ) -> anyhow::Result<Walk> {
     let count = Arc::new(AtomicU64::new(0));
     let stimulation = Box::new(Counted {
         inner: stimulation,
         count: count.clone(),
     });
-    let mut over_budget = false;
     let mut ode = MusculoskeletalOde::new(sys, stimulation);
-    let mut recorder =
-        TrajectoryRecorder::new(sys, head_point, EnergyParams::default(), settings.duration)?;
-    let mut fall_height = None;
-    let mut min_height = f64::INFINITY;
+    let mut sink = WalkSink {
+        recorder: TrajectoryRecorder::new(
+            sys,
+            head_point,
+            EnergyParams::default(),
+            settings.duration,
+        )?,
+        fall_fraction: objective.fall_fraction,
+        fall_height: None,
+        min_height: f64::INFINITY,
+        budget,
+        count: &count,
+        over_budget: false,
+        observe,
+        observe_step,
+    };
     let mut x = x0.to_vec();
-    let result = run_simulation(&mut ode, &mut x, settings, &mut |row: Row<'_, Outputs>| {
-        observe(&row);
-        recorder.record(row.t, row.state, row.outputs);
-        let height = recorder
-            .trajectory
-            .pelvis_height
-            .last()
-            .copied()
-            .unwrap_or(0.0);
-        min_height = min_height.min(height);
-        let limit = *fall_height.get_or_insert(objective.fall_fraction * height);
-        if budget.is_some_and(|b| count.load(Ordering::Relaxed) > b) {
-            over_budget = true;
-            return ControlFlow::Break(());
-        }
-        if height < limit {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    });
+    let result = run_simulation(&mut ode, &mut x, settings, &mut sink);
+    let WalkSink {
+        mut recorder,
+        mut min_height,
+        over_budget,
+        ..
+    } = sink;
     let steps = result.as_ref().ok().map(|s| (s.accepted, s.rejected));
     match result {
         Ok(_) | Err(SimulationError::Stopped { .. }) => {

@@ -67,6 +67,12 @@ pub struct WalkRecord {
     pub tau: Vec<Vec<f64>>,
     /// Accelerations `u'` from the equations of motion.
     pub udot: Vec<Vec<f64>>,
+    /// The state at each of the objective's energy samples
+    /// ([`Trajectory::energy_times`]: the rows and the integrator's accepted steps between
+    /// them), for analyses that split the objective's energy.
+    pub energy_states: Vec<Vec<f64>>,
+    /// The stimulation (as given) at each energy sample, per muscle.
+    pub energy_stim: Vec<Vec<f64>>,
     /// The objective's view of the motion.
     pub trajectory: Trajectory,
     pub objective_settings: ObjectiveSettings,
@@ -177,6 +183,7 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
     let objective_settings = config.objective();
     let layout = StateLayout::of(sys);
     let mut rec = Rows::default();
+    let samples = std::cell::RefCell::new(EnergySamples::default());
     let walk = simulate_walk_observed(
         sys,
         head_point,
@@ -185,8 +192,13 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
         &settings,
         &objective_settings,
         config.evaluation_budget,
-        &mut |row| rec.push(row.t, row.state, row.outputs),
+        &mut |row| {
+            rec.push(row.t, row.state, row.outputs);
+            samples.borrow_mut().push(row.state, row.outputs);
+        },
+        &mut |step| samples.borrow_mut().push(step.state, step.outputs),
     )?;
+    let samples = samples.into_inner();
     let trajectory = walk.trajectory;
     let integration = walk.integration;
     let stopped = trajectory.stopped.clone();
@@ -203,6 +215,8 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
         contact_forces: rec.contact_forces,
         tau: rec.tau,
         udot: rec.udot,
+        energy_states: samples.states,
+        energy_stim: samples.stim,
         trajectory,
         objective_settings,
         terms,
@@ -407,6 +421,20 @@ impl Rows {
         self.contact_forces.push(o.contact_forces.clone());
         self.tau.push(o.tau.clone());
         self.udot.push(o.udot.clone());
+    }
+}
+
+/// The state and stimulation at each energy sample, in time order.
+#[derive(Default)]
+struct EnergySamples {
+    states: Vec<Vec<f64>>,
+    stim: Vec<Vec<f64>>,
+}
+
+impl EnergySamples {
+    fn push(&mut self, x: &[f64], o: &Outputs) {
+        self.states.push(x.to_vec());
+        self.stim.push(o.stim.clone());
     }
 }
 

@@ -92,7 +92,14 @@ pub struct DormandPrince {
     interpolated: Vec<f64>,
     /// `k1` holds `f(t0, x0)` for the next call, given by [`DormandPrince::set_initial_rate`].
     start_rate_given: bool,
+    /// The PI controller's memory (the last accepted step's error norm), continued by a call
+    /// with [`DormandPrince::h_init`] set (a continuation of the last call's trajectory, as
+    /// the simulation driver's calls between rows are) and reset by one without.
+    fac_old: f64,
 }
+
+/// The PI controller's memory at the start of a trajectory.
+const FAC_OLD_START: f64 = 1e-4;
 
 /// Coefficients of the dense output over the last accepted step.
 #[derive(Clone, Debug)]
@@ -164,6 +171,7 @@ impl DormandPrince {
             },
             interpolated: v(),
             start_rate_given: false,
+            fac_old: FAC_OLD_START,
         }
     }
 
@@ -333,12 +341,18 @@ impl DormandPrince {
         if !bad.is_empty() {
             return Err(IntegrateError::NonFinite { t, indices: bad });
         }
+        // A call with a first step given continues the last one's controller: integrating
+        // one step per call then takes the same steps as one call over them all.
+        let mut fac_old = if settings.h_init.is_some() {
+            self.fac_old
+        } else {
+            FAC_OLD_START
+        };
         let mut h = match settings.h_init {
             Some(h) => h,
             None => self.initial_step(ode, &settings, t, x, &mut stats)?,
         }
         .min(settings.h_max);
-        let mut fac_old: f64 = 1e-4;
         let mut last_rejected = false;
         let mut attempts = 0;
         loop {
@@ -381,6 +395,7 @@ impl DormandPrince {
                 let fac = (fac11 / fac_old.powf(BETA) / SAFETY).clamp(FACC2, FACC1);
                 let mut h_new = h / fac;
                 fac_old = err.max(1e-4);
+                self.fac_old = fac_old;
                 self.fill_dense(t, h, x);
                 std::mem::swap(&mut self.k1, &mut self.k7);
                 x.copy_from_slice(&self.y_new);

@@ -35,8 +35,38 @@ impl<O: ?Sized> Copy for Row<'_, O> {}
 /// t = 0). `Break` stops the simulation ([`SimulationError::Stopped`]); a sink that fails
 /// (cannot write, say) keeps its own error and breaks. Closures `FnMut(Row) -> ControlFlow`
 /// are sinks.
+///
+/// A sink that integrates something along the motion (the metabolic energy of the walking
+/// objective, say) wants more than the rows of an output grid: a quantity that changes faster
+/// than the grid resolves (a muscle's fibre transient after a stimulation edge) is sampled
+/// where the integrator's error control put its steps, not where the grid happens to fall.
+/// Such a sink says so ([`Sink::wants_steps`]) and receives, between the rows, the state and
+/// the outputs at every accepted step ([`Sink::step`]). The trajectory is the same bit for bit
+/// as without the steps (the integrator is called one step at a time, continuing its step
+/// size and controller). With Rosenbrock-W it costs no extra evaluation: the model's
+/// evaluation at an accepted step is the next step's first stage, handed to the integrator
+/// as its starting rate; only the near side of each breakpoint
+/// ([`Settings::stop_at_breakpoints`]) is an evaluation of its own, since the next step
+/// starts from the far side. Dormand-Prince (whose last stage is the next step's first, but
+/// inside the integrator) and RK4 pay one evaluation per step.
 pub trait Sink<O: ?Sized> {
     fn row(&mut self, row: Row<'_, O>) -> ControlFlow<()>;
+
+    /// Whether the sink wants [`Sink::step`] (no by default). Asked once per run.
+    fn wants_steps(&self) -> bool {
+        false
+    }
+
+    /// The state and the outputs at an accepted integrator step between two rows, in time
+    /// order with the rows (a step that ends on a row's time is that row, not a step), and on
+    /// both sides of a breakpoint (its left side `b − ε`, where the step stopped, and its right
+    /// side `b + ε`, where the next one starts: the outputs jump there). Only with an output
+    /// grid ([`Output::Interval`]): with [`Output::EveryStep`] every step is a row. `Break`
+    /// stops the simulation as from [`Sink::row`].
+    fn step(&mut self, step: Row<'_, O>) -> ControlFlow<()> {
+        let _ = step;
+        ControlFlow::Continue(())
+    }
 }
 
 impl<O: ?Sized, F: FnMut(Row<'_, O>) -> ControlFlow<()>> Sink<O> for F {
@@ -189,14 +219,27 @@ impl Simulator {
         match self.settings.output {
             Output::Interval(dt) => {
                 let grid = OutputGrid::new(self.settings.duration, dt);
+                let steps = sink.wants_steps();
                 for i in 1..grid.len() {
                     let (t0, t1) = (grid.time(i - 1), grid.time(i));
-                    let t = if self.settings.stop_at_breakpoints {
-                        self.advance_to_breakpoints(model, t0, t1, x, &mut stats)?
+                    let (t, near_side_at_row) = if self.settings.stop_at_breakpoints {
+                        self.advance_to_breakpoints(model, t0, t1, x, sink, steps, &mut stats)?
                     } else {
-                        t0
+                        (t0, None)
                     };
-                    self.advance(model, t, t1, false, x, &mut stats)?;
+                    match near_side_at_row {
+                        // A jump at the row: stop on its near side; the row, a sliver later
+                        // with that state, is its far side.
+                        Some(near) => {
+                            self.advance_between_rows(model, t, near, x, sink, steps, &mut stats)?;
+                            if steps {
+                                self.deliver_step(model, near, x, sink, &mut stats)?;
+                            }
+                        }
+                        None => {
+                            self.advance_between_rows(model, t, t1, x, sink, steps, &mut stats)?
+                        }
+                    }
                     self.deliver(model, t1, x, sink, &mut stats)?;
                 }
             }
@@ -215,37 +258,169 @@ impl Simulator {
     /// Integrate across the model's breakpoints in `(t0, t1)`, in order: a step that ended
     /// exactly at a breakpoint `b` would evaluate its last stage there, on the jump's far side
     /// (and a listed time may be a few ulps off the jump), so each stop is just before `b` and
-    /// the next step starts from the rate just after it. Returns the time reached (`t0` when
-    /// there is none).
-    fn advance_to_breakpoints<M: Model + ?Sized>(
+    /// the next step starts from the rate just after it. With `steps` the sink sees every
+    /// accepted step and both sides of each breakpoint ([`Sink::step`]).
+    ///
+    /// A breakpoint `b` at a row's time (within [`BREAKPOINT_MIN_GAP`], on either side of it,
+    /// as the rows' and the model's rounding fall) makes the row one side of the jump. At the
+    /// row `t0` that starts the interval, `b > t0` (the row was on the near side) has the
+    /// interval start from the far side's rate. At the row `t1` that ends it, `b ≤ t1` (the
+    /// row is the far side) is returned, beside the time reached (`t0` when there is no stop),
+    /// as the time to stop at instead of `t1`: its near side `b − ε`, from which the row, a
+    /// sliver later, takes its state (as a step across a breakpoint leaves `2ε` unaccounted).
+    #[allow(clippy::too_many_arguments)]
+    fn advance_to_breakpoints<M, S>(
         &mut self,
         model: &mut M,
         t0: f64,
         t1: f64,
         x: &mut [f64],
+        sink: &mut S,
+        steps: bool,
         stats: &mut SimulationStats,
-    ) -> Result<f64, SimulationError> {
+    ) -> Result<(f64, Option<f64>), SimulationError>
+    where
+        M: Model + ?Sized,
+        S: Sink<M::Outputs> + ?Sized,
+    {
         let mut breaks = std::mem::take(&mut self.breaks);
         breaks.clear();
-        model.breakpoints(t0, t1, &mut breaks);
+        model.breakpoints(
+            t0 - BREAKPOINT_MIN_GAP,
+            t1 + BREAKPOINT_MIN_GAP,
+            &mut breaks,
+        );
         breaks.sort_by(f64::total_cmp);
         let mut t = t0;
+        let mut near_side_at_row = None;
         let mut result = Ok(());
         for &b in &breaks {
-            if b - t < BREAKPOINT_MIN_GAP || t1 - b < BREAKPOINT_MIN_GAP {
-                continue;
-            }
             let side = BREAKPOINT_SIDE * b.abs().max(1.0);
-            result = self
-                .advance(model, t, b - side, false, x, stats)
-                .and_then(|_| self.evaluate(model, b + side, x, stats));
+            if (b - t0).abs() < BREAKPOINT_MIN_GAP {
+                if b > t0 && t == t0 {
+                    // The row at t0 was the near side: start from the far side.
+                    result = if steps {
+                        self.deliver_step(model, b + side, x, sink, stats)
+                    } else {
+                        self.evaluate(model, b + side, x, stats)
+                    };
+                    if matches!(self.stepper, Stepper::Rk4(..)) {
+                        t = b + side;
+                    }
+                }
+            } else if (t1 - b).abs() < BREAKPOINT_MIN_GAP {
+                if b <= t1 && near_side_at_row.is_none() && b - side > t {
+                    near_side_at_row = Some(b - side);
+                }
+            } else if b > t0 && b < t1 && b - t >= BREAKPOINT_MIN_GAP {
+                result = self
+                    .advance_between_rows(model, t, b - side, x, sink, steps, stats)
+                    .and_then(|()| {
+                        if steps {
+                            // The near side, an evaluation of its own; then the far side,
+                            // where the next step starts (the model's last evaluation).
+                            self.deliver_step(model, b - side, x, sink, stats)?;
+                            self.deliver_step(model, b + side, x, sink, stats)
+                        } else {
+                            self.evaluate(model, b + side, x, stats)
+                        }
+                    });
+                // RK4 evaluates its first stage itself: it starts on the far side.
+                t = if matches!(self.stepper, Stepper::Rk4(..)) {
+                    b + side
+                } else {
+                    b - side
+                };
+            }
             if result.is_err() {
                 break;
             }
-            t = b - side;
         }
         self.breaks = breaks;
-        result.map(|()| t)
+        result.map(|()| (t, near_side_at_row))
+    }
+
+    /// Integrate from `t0` to `t1` (the next row or breakpoint); with `steps` one accepted
+    /// step at a time, each but the last (which ends at `t1`) delivered to the sink
+    /// ([`Sink::step`]). The evaluation there is the next step's starting rate, so both ways
+    /// take the same steps.
+    #[allow(clippy::too_many_arguments)]
+    fn advance_between_rows<M, S>(
+        &mut self,
+        model: &mut M,
+        t0: f64,
+        t1: f64,
+        x: &mut [f64],
+        sink: &mut S,
+        steps: bool,
+        stats: &mut SimulationStats,
+    ) -> Result<(), SimulationError>
+    where
+        M: Model + ?Sized,
+        S: Sink<M::Outputs> + ?Sized,
+    {
+        if !steps {
+            return self.advance(model, t0, t1, false, x, stats).map(|_| ());
+        }
+        if let Stepper::Rk4(_, step) = self.stepper {
+            // The equal steps of `rk4_steps`, one call each (with the same times, so the same
+            // steps bit for bit).
+            let n = rk4_step_count(t1 - t0, step);
+            let h = (t1 - t0) / n as f64;
+            for k in 0..n {
+                let (t, t_next) = if k + 1 == n {
+                    (t0 + k as f64 * h, t1)
+                } else {
+                    (t0 + k as f64 * h, t0 + (k + 1) as f64 * h)
+                };
+                self.advance(model, t, t_next, false, x, stats)?;
+                if k + 1 < n {
+                    self.deliver_step(model, t_next, x, sink, stats)?;
+                }
+            }
+            return Ok(());
+        }
+        let mut t = t0;
+        loop {
+            t = self.advance(model, t, t1, true, x, stats)?;
+            if t >= t1 {
+                return Ok(());
+            }
+            self.deliver_step(model, t, x, sink, stats)?;
+        }
+    }
+
+    /// The step at `(t, x)` ([`Sink::step`]): evaluate the model there (into `self.rate`, where
+    /// the next step starts) and pass it to the sink.
+    fn deliver_step<M, S>(
+        &mut self,
+        model: &mut M,
+        t: f64,
+        x: &[f64],
+        sink: &mut S,
+        stats: &mut SimulationStats,
+    ) -> Result<(), SimulationError>
+    where
+        M: Model + ?Sized,
+        S: Sink<M::Outputs> + ?Sized,
+    {
+        let outputs = match model.observe(t, x, &mut self.rate) {
+            Ok(outputs) => outputs,
+            Err(e) => return Err(self.evaluation_failed(model, t, e)),
+        };
+        stats.evaluations += 1;
+        let flow = sink.step(Row {
+            t,
+            state: x,
+            outputs,
+        });
+        if flow.is_break() {
+            return Err(SimulationError::Stopped {
+                model: model.model_name().to_string(),
+                t,
+            });
+        }
+        Ok(())
     }
 
     /// Evaluate the model at `(t, x)` (into `self.rate`, where the next step starts) without a
@@ -440,7 +615,7 @@ fn rk4_steps<O: Ode>(
         };
         (1, h)
     } else {
-        let n = (span / step * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let n = rk4_step_count(span, step);
         (n, span / n as f64)
     };
     let mut stats = IntegrationStats {
@@ -468,6 +643,11 @@ fn rk4_steps<O: Ode>(
         stats.last_step = t_next - t;
     }
     Ok(stats)
+}
+
+/// The number of equal RK4 steps of at most `step` over `span`.
+fn rk4_step_count(span: f64, step: f64) -> usize {
+    (span / step * (1.0 - 1e-12)).ceil().max(1.0) as usize
 }
 
 /// The names of the `count` state variables with the largest finite rates relative to the

@@ -628,13 +628,21 @@ pub fn evaluate(
     }
     terms.rms_ang_over_motion_deg = Some((sum_sq / (k_end + 1) as f64).sqrt().to_degrees());
 
-    // Energy: trapezoid over [0, t_end].
+    // Energy: trapezoid over the energy samples in [0, t_end] (the rows when there are none).
     let mut e = [0.0; 4];
+    let (e_times, e_power) = if traj.energy_times.is_empty() {
+        (&traj.times[..usable], &traj.muscle_power[..usable])
+    } else {
+        (&traj.energy_times[..], &traj.energy_power[..])
+    };
+    let k_energy = e_times
+        .partition_point(|&t| t < t_end)
+        .min(e_times.len() - 1);
     window_trapezoid(
-        &traj.times,
-        k_end,
+        e_times,
+        k_energy,
         t_end,
-        &mut |k, p| p.copy_from_slice(&power_total(&traj.muscle_power[k])),
+        &mut |k, p| p.copy_from_slice(&power_total(&e_power[k])),
         &mut e,
     );
     let t0 = traj.times[0];

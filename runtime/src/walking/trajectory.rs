@@ -53,6 +53,15 @@ pub struct Trajectory {
     pub foot_x: Vec<[f64; 2]>,
     /// Metabolic power of all muscles together, by term (W).
     pub muscle_power: Vec<MusclePower>,
+    /// The times of the energy samples (s), in time order: every row, and every accepted
+    /// integrator step between rows when the recorder was given the steps
+    /// ([`TrajectoryRecorder::record_step`]). A trajectory built without them (empty) has its
+    /// rows as its energy samples. The objective integrates the metabolic power over these
+    /// ([`super::objective::evaluate`]): where the integrator's error control put its steps,
+    /// a muscle's fast fibre transient is resolved, which a fixed output grid can miss.
+    pub energy_times: Vec<f64>,
+    /// Metabolic power of all muscles together at each of [`Trajectory::energy_times`] (W).
+    pub energy_power: Vec<MusclePower>,
     /// Why the simulation stopped before `duration`, if it did.
     pub stopped: Option<String>,
 }
@@ -215,12 +224,9 @@ impl<'a> TrajectoryRecorder<'a> {
 
     /// Append the sample at time `t`, state `x` and the outputs evaluated there.
     pub fn record(&mut self, t: f64, x: &[f64], outputs: &Outputs) {
-        let l = self.layout;
-        let (n, m) = (l.n_q, l.n_muscle);
+        let n = self.layout.n_q;
         let q = &x[..n];
         let u = &x[n..2 * n];
-        let activation = &x[2 * n..2 * n + m];
-        let l_ce = &x[2 * n + m..2 * n + 2 * m];
 
         // q̇ = G(q, u); q̈ = dG/dt along (q̇, u̇) by a central difference.
         self.sys.coordinate_rates(q, u, &mut self.qdot);
@@ -262,20 +268,10 @@ impl<'a> TrajectoryRecorder<'a> {
         let head_rotation = self.poses[self.bodies.head].rotation;
         let pelvis_height = self.poses[self.bodies.pelvis].origin[1];
 
-        let mut power = MusclePower::default();
-        for (i, p) in self.params.iter().enumerate() {
-            let pw = muscle_power(
-                p,
-                &self.energy,
-                outputs.stim[i],
-                activation[i],
-                l_ce[i],
-                &outputs.muscles[i].contraction,
-            );
-            power.add(&pw);
-        }
-
+        let power = self.power(x, outputs);
         let tr = &mut self.trajectory;
+        tr.energy_times.push(t);
+        tr.energy_power.push(power);
         tr.times.push(t);
         tr.segment_angles.push(angles);
         tr.head_rotation.push(head_rotation);
@@ -299,6 +295,38 @@ impl<'a> TrajectoryRecorder<'a> {
         };
         tr.foot_x.push([mean_x(&self.right), mean_x(&self.left)]);
         tr.muscle_power.push(power);
+    }
+
+    /// Append the energy sample at an accepted integrator step between rows (time `t`, state
+    /// `x`, the outputs evaluated there; [`crate::simulation::Sink::step`]). Given the steps,
+    /// the trajectory's energy is integrated over them and the rows
+    /// ([`Trajectory::energy_times`]); a recorder given only rows integrates over the rows.
+    pub fn record_step(&mut self, t: f64, x: &[f64], outputs: &Outputs) {
+        let power = self.power(x, outputs);
+        let tr = &mut self.trajectory;
+        tr.energy_times.push(t);
+        tr.energy_power.push(power);
+    }
+
+    /// Metabolic power of all muscles together at state `x` with the outputs there.
+    fn power(&self, x: &[f64], outputs: &Outputs) -> MusclePower {
+        let l = self.layout;
+        let (n, m) = (l.n_q, l.n_muscle);
+        let activation = &x[2 * n..2 * n + m];
+        let l_ce = &x[2 * n + m..2 * n + 2 * m];
+        let mut power = MusclePower::default();
+        for (i, p) in self.params.iter().enumerate() {
+            let pw = muscle_power(
+                p,
+                &self.energy,
+                outputs.stim[i],
+                activation[i],
+                l_ce[i],
+                &outputs.muscles[i].contraction,
+            );
+            power.add(&pw);
+        }
+        power
     }
 
     /// Note that the simulation stopped early, and why.

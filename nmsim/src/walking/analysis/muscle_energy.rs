@@ -6,8 +6,9 @@
 //! the measured human figure wants to see which muscles spend it (co-contraction of the vasti
 //! and hamstrings, say, or a trunk held by its erectors). The parts are computed exactly as the
 //! objective computes the whole ([`runtime::walking::evaluate`]): the same muscle power at
-//! every output row, the same trapezoid over `[0, t_end]` with the last interval cut at the
-//! window's end, the same distance (the centre of mass's forward displacement), so the muscles'
+//! every energy sample (the output rows and the integrator's accepted steps between them,
+//! [`runtime::walking::Trajectory::energy_times`]), the same trapezoid over `[0, t_end]` with
+//! the last interval cut at the window's end, the same distance (the centre of mass's forward displacement), so the muscles'
 //! parts add up to the net energy per metre and, with the basal rate, to the gross.
 
 use super::plot::{PALETTE, SIMULATION};
@@ -38,9 +39,9 @@ pub struct MuscleEnergy {
 pub struct EnergyComponents {
     /// Activation and maintenance heat.
     pub activation_maintenance: f64,
-    /// Shortening heat (rows where the CE shortens).
+    /// Shortening heat (samples where the CE shortens).
     pub shortening_heat: f64,
-    /// Lengthening heat (rows where the CE lengthens).
+    /// Lengthening heat (samples where the CE lengthens).
     pub lengthening_heat: f64,
     /// What the 1 W/kg floor of each muscle's heat rate adds.
     pub heat_floor: f64,
@@ -199,7 +200,7 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
     // Muscle power (W) at row k: per muscle (`out[..m]`), then summed over the muscles by
     // term, under the 2003 parameters and then the 2010 ones (`EnergyComponents::LEN` each).
     let mut power_at = |k: usize, out: &mut [f64]| {
-        let x = &rec.states[k];
+        let x = &rec.energy_states[k];
         sys.muscle_paths(&x[..n], &x[n..2 * n], &mut length, &mut speed, &mut lines);
         let (per_muscle, terms) = out.split_at_mut(m);
         terms.fill(0.0);
@@ -208,12 +209,13 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
                 activation: x[2 * n + i],
                 l_ce: x[2 * n + m + i],
             };
-            let o = evaluate_at(&params[i], cos[i], &state, rec.stim[k][i], length[i]);
+            let stim = rec.energy_stim[k][i];
+            let o = evaluate_at(&params[i], cos[i], &state, stim, length[i]);
             let power = |e: &EnergyParams| {
                 muscle_power(
                     &params[i],
                     e,
-                    rec.stim[k][i],
+                    stim,
                     state.activation,
                     state.l_ce,
                     &o.contraction,
@@ -230,12 +232,13 @@ pub fn breakdown(rec: &WalkRecord) -> Option<EnergyBreakdown> {
             }
         }
     };
-    // The objective's samples and rule: rows up to the first at or after t_end.
-    let times = &rec.times;
+    // The objective's samples and rule: the energy samples (rows and integrator steps) up to
+    // the first at or after t_end.
+    let times = &rec.trajectory.energy_times;
     let k_end = times.partition_point(|&t| t < t_end).min(times.len() - 1);
     let mut joules = vec![0.0; m + 2 * EnergyComponents::LEN];
     window_trapezoid(times, k_end, t_end, &mut power_at, &mut joules);
-    let rows = times.iter().filter(|&&t| t <= t_end).count();
+    let rows = rec.times.iter().filter(|&&t| t <= t_end).count();
     let mut activation_sum = vec![0.0; m];
     for x in &rec.states[..rows] {
         for (s, a) in activation_sum.iter_mut().zip(&x[2 * n..2 * n + m]) {

@@ -13,9 +13,12 @@
 //! ones (`L_CE cos α = L_MTU − L_slack`, `V_CE = L̇_MTU / cos α`) where the model changed them.
 //! Both the walk's own activations and the optimum are priced the same way (Umberger et al.
 //! 2003, [`muscle_power`], the stimulation equal to the activation, the fibre state as above),
-//! over the same window and distance as the objective's energy term
-//! ([`runtime::walking::objective::window_trapezoid`]), so their difference is what
-//! co-contraction costs that the motion does not need.
+//! over the same window and distance as the objective's energy term, by its trapezoid
+//! ([`runtime::walking::objective::window_trapezoid`]) on the output rows (the objective
+//! itself integrates over the integrator's steps as well; the rows suffice for a comparison
+//! of two activation patterns priced alike, and the walk's own row-sampled figure is printed
+//! beside the objective's), so their difference is what co-contraction costs that the motion
+//! does not need.
 //!
 //! A floor, not a stimulation: static optimisation ignores activation dynamics (55/65 ms) and
 //! the tendons' elasticity over time, and the thesis's rectangular pulses cannot follow the
