@@ -840,3 +840,77 @@ fn static_opt_refuses_an_unknown_model() {
     assert!(!out.exists(), "nothing written");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The bundled walk is its run's best: simulated from the committed trial bundle (no shared
+/// data needed) with the run's own settings, the bundled stimulation scores the objective
+/// value that `nmsim optimize` recorded in the run's `best.json`, bit for bit. A change to the
+/// model, the solver, the driver or the objective that moves the walk fails here: the bundled
+/// result must then come from a new run of the changed code.
+#[test]
+fn the_bundled_walk_scores_its_runs_recorded_best_bit_for_bit() {
+    use nmsim::walking::bundled::BUNDLED_WALK;
+    use nmsim::walking::config::read_config;
+    if generated::find("kudo2seg").is_none() {
+        return;
+    }
+    let (stim, config_path) = BUNDLED_WALK.paths().unwrap();
+    let config = read_config(&config_path).unwrap();
+    let best: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(config.out_dir.join("best.json")).unwrap(),
+    )
+    .unwrap();
+    let recorded = best["value"].as_f64().unwrap();
+    let rec = simulate_walk(&WalkInputs {
+        stimulation: stim,
+        config: WalkSettings {
+            gait2392: Some(PathBuf::from("/nonexistent/Gait2392_Simbody")),
+            ..WalkSettings::from_run_config(&config)
+        },
+        config_source: "test".into(),
+        data: PathBuf::from("/nonexistent"),
+        models_dir: None,
+    })
+    .unwrap();
+    assert_eq!(
+        rec.terms.objective, recorded,
+        "the bundled walk `{}` no longer scores its run's best: rerun or replace the bundled run",
+        BUNDLED_WALK.config
+    );
+    assert!(rec.terms.steps_completed >= 3, "{:?}", rec.terms.toe_offs);
+}
+
+/// The objective's energy is converged in its sampling: it integrates the energy rate over the
+/// integrator's accepted steps (and both sides of every pulse edge), not only over the output
+/// rows, so the bundled walk costs the same per metre with 2 ms rows as with 0.5 ms rows. (When
+/// the energy was the trapezoid over the rows alone, the search had found fast
+/// semitendinosus transients between them: 13.19 against 14.02 J/(kg·m).)
+#[test]
+fn the_bundled_walks_energy_does_not_depend_on_the_output_rows() {
+    use nmsim::walking::bundled::BUNDLED_WALK;
+    if generated::find("kudo2seg").is_none() {
+        return;
+    }
+    let (stim, config) = BUNDLED_WALK.paths().unwrap();
+    let settings = WalkSettings::read(&config).unwrap();
+    let energy = |output_step: f64| {
+        let rec = simulate_walk(&WalkInputs {
+            stimulation: stim.clone(),
+            config: WalkSettings {
+                output_step,
+                gait2392: Some(PathBuf::from("/nonexistent/Gait2392_Simbody")),
+                ..settings.clone()
+            },
+            config_source: "test".into(),
+            data: PathBuf::from("/nonexistent"),
+            models_dir: None,
+        })
+        .unwrap();
+        assert!(rec.terms.steps_completed >= 3, "{:?}", rec.terms.toe_offs);
+        rec.terms.energy_gross_per_metre.unwrap()
+    };
+    let (rows_2ms, rows_05ms) = (energy(0.002), energy(0.0005));
+    assert!(
+        (rows_2ms - rows_05ms).abs() < 2e-3 * rows_05ms,
+        "{rows_2ms} J/(kg·m) with 2 ms rows against {rows_05ms} with 0.5 ms rows"
+    );
+}

@@ -17,11 +17,14 @@ pub struct BundledWalk {
 pub const BEST_STIMULATION: &str = "best_stimulation.csv";
 
 /// The bundled result: the thesis's parametrisation of kudo2seg on the thesis's objective,
-/// optimised by `nmsim optimize optimizations/kudo2seg-thesis-accurate/config.toml` (the
+/// optimised by `nmsim optimize optimizations/kudo2seg-thesis-step-energy/config.toml` (the
 /// last run of the chain in `optimizations/README.md`; scored at rtol 1e-4 with the integrator
-/// stopped at the pulse edges). Changing the bundled result is changing this one constant.
+/// stopped at the pulse edges and the energy integrated over the integrator's accepted steps).
+/// Changing the bundled result is changing this one constant; the test
+/// `the_bundled_walk_scores_its_runs_recorded_best_bit_for_bit` checks that the walk still
+/// scores the run's recorded best.
 pub const BUNDLED_WALK: BundledWalk = BundledWalk {
-    config: "optimizations/kudo2seg-thesis-accurate/config.toml",
+    config: "optimizations/kudo2seg-thesis-step-energy/config.toml",
 };
 
 impl BundledWalk {
