@@ -855,10 +855,9 @@ fn the_bundled_walk_scores_its_runs_recorded_best_bit_for_bit() {
     }
     let (stim, config_path) = BUNDLED_WALK.paths().unwrap();
     let config = read_config(&config_path).unwrap();
-    let best: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(config.out_dir.join("best.json")).unwrap(),
-    )
-    .unwrap();
+    let best: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(config.out_dir.join("best.json")).unwrap())
+            .unwrap();
     let recorded = best["value"].as_f64().unwrap();
     let rec = simulate_walk(&WalkInputs {
         stimulation: stim,
