@@ -25,6 +25,8 @@ pub mod kudo2seg_hip40;
 #[rustfmt::skip]
 pub mod kudo2seg_hip50;
 #[rustfmt::skip]
+pub mod kudo2seg_hip60;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -49,6 +51,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &kudo2seg_hip30::Kudo2segHip30,
         &kudo2seg_hip40::Kudo2segHip40,
         &kudo2seg_hip50::Kudo2segHip50,
+        &kudo2seg_hip60::Kudo2segHip60,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,

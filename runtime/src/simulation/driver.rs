@@ -85,6 +85,14 @@ enum Stepper {
     Rk4(Rk4, f64),
 }
 
+/// What the driver hands a sink at a time it evaluated: an output row ([`Sink::row`]) or an
+/// accepted step between rows ([`Sink::step`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Delivery {
+    Row,
+    Step,
+}
+
 /// The simulation driver: the settings, the integrator's stages and the scratch of one
 /// simulation at a time, allocated once by [`Simulator::new`]; [`Simulator::run`] allocates
 /// nothing unless it fails. A run is a pure function of the model, the initial state and the
@@ -404,23 +412,7 @@ impl Simulator {
         M: Model + ?Sized,
         S: Sink<M::Outputs> + ?Sized,
     {
-        let outputs = match model.observe(t, x, &mut self.rate) {
-            Ok(outputs) => outputs,
-            Err(e) => return Err(self.evaluation_failed(model, t, e)),
-        };
-        stats.evaluations += 1;
-        let flow = sink.step(Row {
-            t,
-            state: x,
-            outputs,
-        });
-        if flow.is_break() {
-            return Err(SimulationError::Stopped {
-                model: model.model_name().to_string(),
-                t,
-            });
-        }
-        Ok(())
+        self.hand_over(model, t, x, sink, stats, Delivery::Step)
     }
 
     /// Evaluate the model at `(t, x)` (into `self.rate`, where the next step starts) without a
@@ -472,18 +464,42 @@ impl Simulator {
         M: Model + ?Sized,
         S: Sink<M::Outputs> + ?Sized,
     {
+        self.hand_over(model, t, x, sink, stats, Delivery::Row)
+    }
+
+    /// Evaluate the model at `(t, x)` (into `self.rate`, where the next step starts) and pass
+    /// the state and outputs to the sink as a row or a step; a sink that breaks stops the run.
+    fn hand_over<M, S>(
+        &mut self,
+        model: &mut M,
+        t: f64,
+        x: &[f64],
+        sink: &mut S,
+        stats: &mut SimulationStats,
+        delivery: Delivery,
+    ) -> Result<(), SimulationError>
+    where
+        M: Model + ?Sized,
+        S: Sink<M::Outputs> + ?Sized,
+    {
         let outputs = match model.observe(t, x, &mut self.rate) {
             Ok(outputs) => outputs,
             Err(e) => return Err(self.evaluation_failed(model, t, e)),
         };
         stats.evaluations += 1;
-        let flow = sink.row(Row {
+        let row = Row {
             t,
             state: x,
             outputs,
-        });
-        stats.rows += 1;
-        stats.t_end = t;
+        };
+        let flow = match delivery {
+            Delivery::Row => {
+                stats.rows += 1;
+                stats.t_end = t;
+                sink.row(row)
+            }
+            Delivery::Step => sink.step(row),
+        };
         if flow.is_break() {
             return Err(SimulationError::Stopped {
                 model: model.model_name().to_string(),
