@@ -27,6 +27,8 @@ pub mod kudo2seg_hip50;
 #[rustfmt::skip]
 pub mod kudo2seg_hip60;
 #[rustfmt::skip]
+pub mod kudo2seg_hip70;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -52,6 +54,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &kudo2seg_hip40::Kudo2segHip40,
         &kudo2seg_hip50::Kudo2segHip50,
         &kudo2seg_hip60::Kudo2segHip60,
+        &kudo2seg_hip70::Kudo2segHip70,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,

@@ -179,6 +179,7 @@ fn the_homotopy_models_move_monotonically_to_kudo2seg_hip() {
         ("kudo2seg_hip40", 0.4),
         ("kudo2seg_hip50", 0.5),
         ("kudo2seg_hip60", 0.6),
+        ("kudo2seg_hip70", 0.7),
     ];
     for (m, pose, _) in GAIT2392_GROUPS {
         for m in [
