@@ -29,6 +29,8 @@ pub mod kudo2seg_hip60;
 #[rustfmt::skip]
 pub mod kudo2seg_hip70;
 #[rustfmt::skip]
+pub mod kudo2seg_hip80;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -55,6 +57,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &kudo2seg_hip50::Kudo2segHip50,
         &kudo2seg_hip60::Kudo2segHip60,
         &kudo2seg_hip70::Kudo2segHip70,
+        &kudo2seg_hip80::Kudo2segHip80,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,
