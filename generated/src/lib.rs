@@ -31,6 +31,8 @@ pub mod kudo2seg_hip70;
 #[rustfmt::skip]
 pub mod kudo2seg_hip80;
 #[rustfmt::skip]
+pub mod kudo2seg_hip90;
+#[rustfmt::skip]
 pub mod kudo3seg;
 #[rustfmt::skip]
 pub mod kudo6seg;
@@ -58,6 +60,7 @@ pub fn systems() -> &'static [&'static dyn System] {
         &kudo2seg_hip60::Kudo2segHip60,
         &kudo2seg_hip70::Kudo2segHip70,
         &kudo2seg_hip80::Kudo2segHip80,
+        &kudo2seg_hip90::Kudo2segHip90,
         &kudo3seg::Kudo3seg,
         &kudo6seg::Kudo6seg,
         &kudo_skeleton::KudoSkeleton,

@@ -181,6 +181,7 @@ fn the_homotopy_models_move_monotonically_to_kudo2seg_hip() {
         ("kudo2seg_hip60", 0.6),
         ("kudo2seg_hip70", 0.7),
         ("kudo2seg_hip80", 0.8),
+        ("kudo2seg_hip90", 0.9),
     ];
     for (m, pose, _) in GAIT2392_GROUPS {
         for m in [
