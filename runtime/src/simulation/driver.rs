@@ -223,7 +223,7 @@ impl Simulator {
             });
         }
         let mut stats = SimulationStats::default();
-        self.deliver(model, 0.0, x, sink, &mut stats)?;
+        self.deliver(model, 0.0, x, sink, &mut stats, Delivery::Row)?;
         match self.settings.output {
             Output::Interval(dt) => {
                 let grid = OutputGrid::new(self.settings.duration, dt);
@@ -241,14 +241,14 @@ impl Simulator {
                         Some(near) => {
                             self.advance_between_rows(model, t, near, x, sink, steps, &mut stats)?;
                             if steps {
-                                self.deliver_step(model, near, x, sink, &mut stats)?;
+                                self.deliver(model, near, x, sink, &mut stats, Delivery::Step)?;
                             }
                         }
                         None => {
                             self.advance_between_rows(model, t, t1, x, sink, steps, &mut stats)?
                         }
                     }
-                    self.deliver(model, t1, x, sink, &mut stats)?;
+                    self.deliver(model, t1, x, sink, &mut stats, Delivery::Row)?;
                 }
             }
             Output::EveryStep => {
@@ -256,7 +256,7 @@ impl Simulator {
                 let mut t = 0.0;
                 while t < duration {
                     t = self.advance(model, t, duration, true, x, &mut stats)?;
-                    self.deliver(model, t, x, sink, &mut stats)?;
+                    self.deliver(model, t, x, sink, &mut stats, Delivery::Row)?;
                 }
             }
         }
@@ -308,7 +308,7 @@ impl Simulator {
                 if b > t0 && t == t0 {
                     // The row at t0 was the near side: start from the far side.
                     result = if steps {
-                        self.deliver_step(model, b + side, x, sink, stats)
+                        self.deliver(model, b + side, x, sink, stats, Delivery::Step)
                     } else {
                         self.evaluate(model, b + side, x, stats)
                     };
@@ -327,8 +327,8 @@ impl Simulator {
                         if steps {
                             // The near side, an evaluation of its own; then the far side,
                             // where the next step starts (the model's last evaluation).
-                            self.deliver_step(model, b - side, x, sink, stats)?;
-                            self.deliver_step(model, b + side, x, sink, stats)
+                            self.deliver(model, b - side, x, sink, stats, Delivery::Step)?;
+                            self.deliver(model, b + side, x, sink, stats, Delivery::Step)
                         } else {
                             self.evaluate(model, b + side, x, stats)
                         }
@@ -383,7 +383,7 @@ impl Simulator {
                 };
                 self.advance(model, t, t_next, false, x, stats)?;
                 if k + 1 < n {
-                    self.deliver_step(model, t_next, x, sink, stats)?;
+                    self.deliver(model, t_next, x, sink, stats, Delivery::Step)?;
                 }
             }
             return Ok(());
@@ -394,25 +394,8 @@ impl Simulator {
             if t >= t1 {
                 return Ok(());
             }
-            self.deliver_step(model, t, x, sink, stats)?;
+            self.deliver(model, t, x, sink, stats, Delivery::Step)?;
         }
-    }
-
-    /// The step at `(t, x)` ([`Sink::step`]): evaluate the model there (into `self.rate`, where
-    /// the next step starts) and pass it to the sink.
-    fn deliver_step<M, S>(
-        &mut self,
-        model: &mut M,
-        t: f64,
-        x: &[f64],
-        sink: &mut S,
-        stats: &mut SimulationStats,
-    ) -> Result<(), SimulationError>
-    where
-        M: Model + ?Sized,
-        S: Sink<M::Outputs> + ?Sized,
-    {
-        self.hand_over(model, t, x, sink, stats, Delivery::Step)
     }
 
     /// Evaluate the model at `(t, x)` (into `self.rate`, where the next step starts) without a
@@ -451,25 +434,9 @@ impl Simulator {
         }
     }
 
-    /// The row at `(t, x)`: evaluate the model there and pass it to the sink.
-    fn deliver<M, S>(
-        &mut self,
-        model: &mut M,
-        t: f64,
-        x: &[f64],
-        sink: &mut S,
-        stats: &mut SimulationStats,
-    ) -> Result<(), SimulationError>
-    where
-        M: Model + ?Sized,
-        S: Sink<M::Outputs> + ?Sized,
-    {
-        self.hand_over(model, t, x, sink, stats, Delivery::Row)
-    }
-
     /// Evaluate the model at `(t, x)` (into `self.rate`, where the next step starts) and pass
     /// the state and outputs to the sink as a row or a step; a sink that breaks stops the run.
-    fn hand_over<M, S>(
+    fn deliver<M, S>(
         &mut self,
         model: &mut M,
         t: f64,
