@@ -125,6 +125,18 @@ fn the_example_walk_writes_its_files_and_a_summary_that_says_it_fell() {
         assert!(s.get(key).is_some(), "summary has no `{key}`: {s}");
     }
     assert_eq!(s["n_steps"], 0);
+    // Which state variables set the step size: most first, shares of all attempts.
+    let leaders = s["integration"]["steps_set_by"].as_array().unwrap();
+    assert!(!leaders.is_empty() && leaders.len() <= 10, "{leaders:?}");
+    let shares: Vec<f64> = leaders
+        .iter()
+        .map(|l| l["share"].as_f64().unwrap())
+        .collect();
+    assert!(shares.windows(2).all(|w| w[0] >= w[1]), "{shares:?}");
+    assert!(shares.iter().sum::<f64>() <= 1.0 + 1e-12, "{shares:?}");
+    assert!(leaders
+        .iter()
+        .all(|l| l["variable"].as_str().is_some_and(|v| !v.is_empty())));
     let a = &s["analysis"];
     assert!(
         a["trunk_torque_exact_accelerations_max_nm"]

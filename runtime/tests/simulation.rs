@@ -754,3 +754,91 @@ fn a_kept_jacobian_does_not_carry_over_to_the_next_run() {
     let (every_step, _) = run(&mut Simulator::new(dim, settings(1)).unwrap(), start(0.006));
     assert_ne!(every_step, fresh);
 }
+
+/// A slow and a fast oscillator side by side (`k` 1 and 400), both of amplitude 1; `W = 0`
+/// for Rosenbrock-W (a W-method takes any `W`: explicit third order here).
+struct TwoSprings;
+
+impl Ode for TwoSprings {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn derivative(&mut self, _t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), OdeError> {
+        dx[0] = x[1];
+        dx[1] = -x[0];
+        dx[2] = x[3];
+        dx[3] = -400.0 * x[2];
+        Ok(())
+    }
+}
+
+impl LinearlyImplicitOde for TwoSprings {
+    fn update_jacobian(&mut self, _t: f64, _x: &[f64], _fx: &[f64]) -> Result<(), OdeError> {
+        Ok(())
+    }
+    fn solve_shifted(&mut self, _c: f64, _v: &mut [f64]) -> Result<(), OdeError> {
+        Ok(())
+    }
+}
+
+impl Model for TwoSprings {
+    type Outputs = ();
+    fn model_name(&self) -> &str {
+        "two springs"
+    }
+    fn state_name(&self, i: usize) -> String {
+        ["slow", "slow_u", "fast", "fast_u"][i].to_string()
+    }
+    fn observe(&mut self, t: f64, x: &[f64], rate: &mut [f64]) -> Result<&(), OdeError> {
+        self.derivative(t, x, rate)?;
+        Ok(&())
+    }
+    fn linearly_implicit(&mut self) -> Option<&mut (dyn LinearlyImplicitOde + '_)> {
+        Some(self)
+    }
+}
+
+#[test]
+fn step_leaders_name_the_fast_oscillator_and_leave_the_steps_alone() {
+    for method in [Method::RosenbrockW, Method::DormandPrince] {
+        let mut s = settings(method, Output::Interval(0.05), 2.0);
+        s.rtol = 1e-6;
+        s.atol = 1e-8;
+        let run = |count: bool| {
+            let mut sim = Simulator::new(4, s).unwrap();
+            sim.count_step_leaders(count);
+            let mut results = Vec::new();
+            // Twice with one simulator: the counts are the last run's, not a running total.
+            for _ in 0..2 {
+                let mut x = vec![1.0, 0.0, 1.0, 0.0];
+                let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
+                let stats = sim
+                    .run(&mut TwoSprings, &mut x, &mut |r: Row<()>| {
+                        rows.push((r.t, r.state.to_vec()));
+                        ControlFlow::Continue(())
+                    })
+                    .unwrap();
+                results.push((rows, stats, sim.step_leaders().map(<[u64]>::to_vec)));
+            }
+            results
+        };
+        let (off, on) = (run(false), run(true));
+        for ((rows_off, stats_off, none), (rows_on, stats_on, counts)) in off.iter().zip(&on) {
+            assert_eq!(rows_off, rows_on, "{method:?}: counting changed the rows");
+            assert_eq!(stats_off, stats_on);
+            assert!(none.is_none());
+            let counts = counts.as_ref().expect("counting");
+            let attempts = (stats_on.accepted + stats_on.rejected) as u64;
+            assert_eq!(
+                counts.iter().sum::<u64>(),
+                attempts,
+                "{method:?}: {counts:?}"
+            );
+            let fast = counts[2] + counts[3];
+            assert!(
+                fast as f64 > 0.9 * attempts as f64,
+                "{method:?}: the fast oscillator led {fast} of {attempts} attempts ({counts:?})"
+            );
+        }
+    }
+}

@@ -26,7 +26,8 @@ use runtime::musculoskeletal::{
     initial_state, standing_posture, ConstantStimulation, MusculoskeletalOde, Outputs, Stimulation,
 };
 use runtime::simulation::{
-    simulate, Method, Output, Row, Settings, SimulationError, SimulationStats, Sink,
+    simulate, Method, Model, Output, Row, Settings, SimulationError, SimulationStats, Simulator,
+    Sink,
 };
 use runtime::stimulation::THESIS_STRIDE;
 
@@ -261,10 +262,15 @@ pub struct Walk {
 }
 
 /// What one walking simulation's integration cost.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Integration {
     pub evaluations: u64,
     pub steps: Option<(usize, usize)>,
+    /// When counted ([`simulate_walk_observed`]'s `count_step_leaders`): the state variables
+    /// whose weighted local error was the largest of a step attempt, with their number of
+    /// attempts, most first, those with none left out ([`Simulator::count_step_leaders`]):
+    /// what set the step size.
+    pub step_leaders: Vec<(String, u64)>,
 }
 
 /// The sink of [`simulate_walk_observed`]: the objective's recorder, given the rows and the
@@ -367,12 +373,15 @@ pub fn simulate_walk(
         budget,
         &mut |_| {},
         &mut |_| {},
+        false,
     )
 }
 
 /// [`simulate_walk`], handing every row to `observe` as well (`nmsim walk` keeps them all), and
 /// every accepted integrator step between rows to `observe_step` (the objective's energy
-/// samples, [`runtime::walking::Trajectory::energy_times`]).
+/// samples, [`runtime::walking::Trajectory::energy_times`]). With `count_step_leaders` the
+/// integration's [`Integration::step_leaders`] says which state variables set the step size
+/// (the steps are the same either way).
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_walk_observed(
     sys: &dyn System,
@@ -384,6 +393,7 @@ pub fn simulate_walk_observed(
     budget: Option<u64>,
     observe: &mut dyn FnMut(&Row<'_, Outputs>),
     observe_step: &mut dyn FnMut(&Row<'_, Outputs>),
+    count_step_leaders: bool,
 ) -> anyhow::Result<Walk> {
     let count = Arc::new(AtomicU64::new(0));
     let stimulation = Box::new(Counted {
@@ -408,7 +418,22 @@ pub fn simulate_walk_observed(
         observe_step,
     };
     let mut x = x0.to_vec();
-    let result = run_simulation(&mut ode, &mut x, settings, &mut sink);
+    // `runtime::simulation::simulate`, keeping the simulator for its step leaders.
+    let mut simulator = match Simulator::new(runtime::integrate::Ode::dim(&ode), *settings) {
+        Ok(simulator) => simulator,
+        Err(e) => anyhow::bail!("invalid simulation settings: {e}"),
+    };
+    simulator.count_step_leaders(count_step_leaders);
+    let result = simulator.run(&mut ode, &mut x, &mut sink);
+    let mut step_leaders: Vec<(String, u64)> = simulator
+        .step_leaders()
+        .unwrap_or_default()
+        .iter()
+        .enumerate()
+        .filter(|&(_, &n)| n > 0)
+        .map(|(i, &n)| (ode.state_name(i), n))
+        .collect();
+    step_leaders.sort_by_key(|&(_, n)| std::cmp::Reverse(n));
     let WalkSink {
         mut recorder,
         mut min_height,
@@ -444,6 +469,7 @@ pub fn simulate_walk_observed(
         integration: Integration {
             evaluations: count.load(Ordering::Relaxed),
             steps,
+            step_leaders,
         },
     })
 }

@@ -195,6 +195,7 @@ pub fn run_with(
         }
     )?;
     writeln!(out, "analysis window: {}", window.label)?;
+    writeln!(out, "{}", integration_line(&rec.integration))?;
     writeln!(
         out,
         "wrote {} rows and the figures to {} in {:.2} s",
@@ -203,4 +204,29 @@ pub fn run_with(
         started.elapsed().as_secs_f64()
     )?;
     Ok(())
+}
+
+/// `integration: A accepted + R rejected steps, E evaluations; steps set by …`: the cost and
+/// the three state variables that most often had a step attempt's largest error.
+fn integration_line(integration: &crate::commands::objective::Integration) -> String {
+    let steps = match integration.steps {
+        Some((accepted, rejected)) => format!("{accepted} accepted + {rejected} rejected steps, "),
+        None => String::new(),
+    };
+    let attempts: u64 = integration.step_leaders.iter().map(|(_, k)| k).sum();
+    let leaders: Vec<String> = integration
+        .step_leaders
+        .iter()
+        .take(3)
+        .map(|(name, k)| format!("{name} {:.0} %", 100.0 * *k as f64 / attempts.max(1) as f64))
+        .collect();
+    let set_by = if leaders.is_empty() {
+        String::new()
+    } else {
+        format!("; step size set by {}", leaders.join(", "))
+    };
+    format!(
+        "integration: {steps}{} derivative evaluations{set_by}",
+        integration.evaluations
+    )
 }

@@ -197,6 +197,7 @@ pub fn simulate_walk(inputs: &WalkInputs) -> anyhow::Result<WalkRecord> {
             samples.borrow_mut().push(row.state, row.outputs);
         },
         &mut |step| samples.borrow_mut().push(step.state, step.outputs),
+        true,
     )?;
     let samples = samples.into_inner();
     let trajectory = walk.trajectory;

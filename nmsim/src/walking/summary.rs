@@ -45,6 +45,7 @@ pub fn summary(rec: &WalkRecord, events: &GaitEvents, window: &AnalysisWindow) -
             "atol": rec.config.atol,
             "jacobian_reuse": rec.config.jacobian_reuse,
             "stop_at_stimulation_edges": rec.config.stop_at_stimulation_edges,
+            "steps_set_by": steps_set_by(rec, 10),
         },
         "rms_ang_deg": terms.rms_ang_deg,
         "energy_j_per_kg_m": terms.energy_gross_per_metre,
@@ -107,4 +108,25 @@ pub fn analysis_summary(
         })),
         "emg": emg,
     })
+}
+
+/// The `n` state variables that set the integrator's step size most often
+/// ([`crate::commands::objective::Integration::step_leaders`]), each with its number of step
+/// attempts and their share of all attempts.
+fn steps_set_by(rec: &WalkRecord, n: usize) -> Value {
+    let leaders = &rec.integration.step_leaders;
+    let attempts: u64 = leaders.iter().map(|(_, k)| k).sum();
+    Value::Array(
+        leaders
+            .iter()
+            .take(n)
+            .map(|(variable, k)| {
+                json!({
+                    "variable": variable,
+                    "attempts": k,
+                    "share": *k as f64 / attempts.max(1) as f64,
+                })
+            })
+            .collect(),
+    )
 }

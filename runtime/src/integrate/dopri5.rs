@@ -4,7 +4,10 @@
 
 use std::ops::ControlFlow;
 
-use super::{invalid, non_finite_indices, AdaptiveSettings, IntegrateError, IntegrationStats, Ode};
+use super::{
+    count_step_leader, invalid, non_finite_indices, AdaptiveSettings, IntegrateError,
+    IntegrationStats, Ode,
+};
 
 // Butcher tableau.
 const C2: f64 = 1.0 / 5.0;
@@ -77,6 +80,10 @@ pub struct DormandPrince {
     pub h_max: Option<f64>,
     /// Most step attempts (accepted plus rejected) per call (default 1,000,000).
     pub max_steps: usize,
+    /// When `Some` (of the system's dimension), each step attempt, accepted or rejected, adds
+    /// one at the state variable with the largest weighted local error: the variables that
+    /// set the step size (`None` by default; counting does not change the steps).
+    pub step_leaders: Option<Vec<u64>>,
     dim: usize,
     k1: Vec<f64>,
     k2: Vec<f64>,
@@ -149,6 +156,7 @@ impl DormandPrince {
             h_min: 1e-14,
             h_max: None,
             max_steps: 1_000_000,
+            step_leaders: None,
             dim,
             k1: v(),
             k2: v(),
@@ -374,6 +382,16 @@ impl DormandPrince {
             self.trial_step(ode, t, h, x).map_err(ode_error(t))?;
             stats.evaluations += 6;
             let err = self.error_norm(&settings, x);
+            if let Some(counts) = &mut self.step_leaders {
+                count_step_leader(
+                    counts,
+                    &self.error,
+                    x,
+                    &self.y_new,
+                    settings.atol,
+                    settings.rtol,
+                );
+            }
             if !err.is_finite() {
                 // Overflow or NaN somewhere in the stages: shrink hard and retry.
                 stats.rejected += 1;

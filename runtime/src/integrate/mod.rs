@@ -91,6 +91,36 @@ pub struct IntegrationStats {
     pub next_step: f64,
 }
 
+/// Count one step attempt in `counts` at the component whose weighted local error
+/// `|error_k| / (atol + rtol·max(|x_old_k|, |x_new_k|))` is largest (a non-finite one wins):
+/// the variable that set this step's size. The integrators do it when asked
+/// ([`RosenbrockW::step_leaders`], [`DormandPrince::step_leaders`]); their steps do not change.
+pub(crate) fn count_step_leader(
+    counts: &mut [u64],
+    error: &[f64],
+    x_old: &[f64],
+    x_new: &[f64],
+    atol: f64,
+    rtol: f64,
+) {
+    let mut leader = None;
+    let mut largest = -1.0;
+    for (k, ((&e, &a), &b)) in error.iter().zip(x_old).zip(x_new).enumerate() {
+        let weighted = (e / (atol + rtol * a.abs().max(b.abs()))).abs();
+        if !weighted.is_finite() || !b.is_finite() {
+            leader = Some(k);
+            break;
+        }
+        if weighted > largest {
+            largest = weighted;
+            leader = Some(k);
+        }
+    }
+    if let Some(count) = leader.and_then(|k| counts.get_mut(k)) {
+        *count += 1;
+    }
+}
+
 pub(crate) fn invalid(message: String) -> IntegrateError {
     IntegrateError::InvalidInput { message }
 }

@@ -43,7 +43,8 @@
 use std::ops::ControlFlow;
 
 use super::{
-    non_finite_indices, AdaptiveSettings, IntegrateError, IntegrationStats, Ode, OdeError,
+    count_step_leader, non_finite_indices, AdaptiveSettings, IntegrateError, IntegrationStats, Ode,
+    OdeError,
 };
 
 /// An [`Ode`] that can solve linear systems with an approximation `W ≈ ∂f/∂x` of its Jacobian.
@@ -190,6 +191,10 @@ pub struct RosenbrockW {
     /// `I − c·W` (default 0: only an identical shift). Exact for a W-method: the step then
     /// uses `W' = (c / hγ)·W`, which is as valid a `W` as any.
     pub shift_tolerance: f64,
+    /// When `Some` (of the system's dimension), each step attempt, accepted or rejected, adds
+    /// one at the state variable with the largest weighted local error: the variables that
+    /// set the step size (`None` by default; counting does not change the steps).
+    pub step_leaders: Option<Vec<u64>>,
     /// Accepted steps since `W` was renewed (`usize::MAX`: renew at the next step).
     w_age: usize,
     /// The shift of the last factorisation the model made with the current `W`.
@@ -221,6 +226,7 @@ impl RosenbrockW {
             max_steps: 1_000_000,
             jacobian_reuse: 1,
             shift_tolerance: 0.0,
+            step_leaders: None,
             w_age: usize::MAX,
             last_shift: None,
             dim,
@@ -332,6 +338,9 @@ impl RosenbrockW {
                 }
             }
             let err = self.error_norm(x);
+            if let Some(counts) = &mut self.step_leaders {
+                count_step_leader(counts, &self.error, x, &self.x_new, self.atol, self.rtol);
+            }
             if !err.is_finite() {
                 stats.rejected += 1;
                 last_rejected = true;

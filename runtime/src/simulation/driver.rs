@@ -161,6 +161,29 @@ impl Simulator {
         })
     }
 
+    /// Count, per state variable, the step attempts whose largest weighted local error was
+    /// in it ([`Simulator::step_leaders`]): which variables set the step size, the first thing
+    /// to look at when a model simulates slowly. Off by default; the steps are the same either
+    /// way. RK4 has no error estimate and counts nothing.
+    pub fn count_step_leaders(&mut self, on: bool) {
+        let counts = on.then(|| vec![0; self.dim]);
+        match &mut self.stepper {
+            Stepper::Rosenbrock(r) => r.step_leaders = counts,
+            Stepper::DormandPrince(dp) => dp.step_leaders = counts,
+            Stepper::Rk4(..) => {}
+        }
+    }
+
+    /// The last run's counts of [`Simulator::count_step_leaders`], one per state variable
+    /// (their sum is the run's step attempts); `None` when not counting.
+    pub fn step_leaders(&self) -> Option<&[u64]> {
+        match &self.stepper {
+            Stepper::Rosenbrock(r) => r.step_leaders.as_deref(),
+            Stepper::DormandPrince(dp) => dp.step_leaders.as_deref(),
+            Stepper::Rk4(..) => None,
+        }
+    }
+
     /// The settings.
     pub fn settings(&self) -> &Settings {
         &self.settings
@@ -209,8 +232,12 @@ impl Simulator {
             Stepper::Rosenbrock(r) => {
                 r.h_init = None;
                 r.forget_jacobian();
+                r.step_leaders.iter_mut().for_each(|c| c.fill(0));
             }
-            Stepper::DormandPrince(dp) => dp.h_init = None,
+            Stepper::DormandPrince(dp) => {
+                dp.h_init = None;
+                dp.step_leaders.iter_mut().for_each(|c| c.fill(0));
+            }
             Stepper::Rk4(..) => {}
         }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
