@@ -436,6 +436,21 @@ fn simulate_writes_a_sto_file_and_a_small_swing_returns_after_one_period() {
         summary.contains("steps") && summary.contains("energy"),
         "{summary}"
     );
+    // One pendulum, two state variables: between them they set every step.
+    let set_by = summary
+        .lines()
+        .find_map(|l| l.strip_prefix("step size set by "))
+        .unwrap_or_else(|| panic!("no step leaders in {summary}"));
+    let shares: Vec<f64> = set_by
+        .split(", ")
+        .map(|item| {
+            let (name, share) = item.rsplit_once(' ').unwrap().0.rsplit_once(' ').unwrap();
+            assert!(name == "theta" || name == "theta_u", "{set_by}");
+            share.parse().unwrap()
+        })
+        .collect();
+    let total: f64 = shares.iter().sum();
+    assert!((99.0..=101.0).contains(&total), "{set_by}");
     let text = std::fs::read_to_string(out.join("states.sto")).unwrap();
     let header: Vec<&str> = text.lines().take(6).collect();
     assert_eq!(header[0], "pendulum");

@@ -26,8 +26,7 @@ use runtime::musculoskeletal::{
     initial_state, standing_posture, ConstantStimulation, MusculoskeletalOde, Outputs, Stimulation,
 };
 use runtime::simulation::{
-    simulate, Method, Model, Output, Row, Settings, SimulationError, SimulationStats, Simulator,
-    Sink,
+    simulate, Method, Output, Row, Settings, SimulationError, SimulationStats, Simulator, Sink,
 };
 use runtime::stimulation::THESIS_STRIDE;
 
@@ -425,15 +424,7 @@ pub fn simulate_walk_observed(
     };
     simulator.count_step_leaders(count_step_leaders);
     let result = simulator.run(&mut ode, &mut x, &mut sink);
-    let mut step_leaders: Vec<(String, u64)> = simulator
-        .step_leaders()
-        .unwrap_or_default()
-        .iter()
-        .enumerate()
-        .filter(|&(_, &n)| n > 0)
-        .map(|(i, &n)| (ode.state_name(i), n))
-        .collect();
-    step_leaders.sort_by_key(|&(_, n)| std::cmp::Reverse(n));
+    let step_leaders = simulator.ranked_step_leaders(&ode);
     let WalkSink {
         mut recorder,
         mut min_height,

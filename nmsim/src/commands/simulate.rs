@@ -490,7 +490,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     };
     let mut io_error = None;
     let started;
-    let (result, rows, dim) = if musculoskeletal {
+    let (result, rows, dim, leaders) = if musculoskeletal {
         let (mut stimulation, stim_note) = build_stimulation(args, sys)?;
         let mut stim0 = vec![0.0; n_m];
         stimulation.fill(0.0, &mut stim0);
@@ -524,6 +524,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         let progress = progress_bar(args, sys.name());
         let mut x = init.x;
         let mut simulator = Simulator::new(dim, settings)?;
+        simulator.count_step_leaders(true);
         started = std::time::Instant::now();
         let result = simulator.run(&mut ode, &mut x, &mut |r: Row<Outputs>| {
             if let Err(e) = files.musculoskeletal_row(r.t, r.state, r.outputs) {
@@ -540,7 +541,8 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             ControlFlow::Continue(())
         });
         progress.finish_and_clear();
-        (result, files.states.rows(), dim)
+        let leaders = simulator.ranked_step_leaders(&ode);
+        (result, files.states.rows(), dim, leaders)
     } else {
         let dim = 2 * n;
         let mut x = vec![0.0; dim];
@@ -555,6 +557,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         let mut ode = PassiveOde::new(sys, &mut data);
         let progress = progress_bar(args, sys.name());
         let mut simulator = Simulator::new(dim, settings)?;
+        simulator.count_step_leaders(true);
         started = std::time::Instant::now();
         let result = simulator.run(&mut ode, &mut x, &mut |r: Row<Energy>| {
             if let Err(e) = files.passive_row(r.t, r.state, r.outputs) {
@@ -567,7 +570,8 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             ControlFlow::Continue(())
         });
         progress.finish_and_clear();
-        (result, files.states.rows(), dim)
+        let leaders = simulator.ranked_step_leaders(&ode);
+        (result, files.states.rows(), dim, leaders)
     };
     let elapsed = started.elapsed();
     if let Some(e) = io_error {
@@ -615,6 +619,9 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         stats.evaluations,
         elapsed.as_secs_f64() * 1e6 / stats.evaluations.max(1) as f64
     )?;
+    if let Some(line) = crate::commands::walk::step_leaders_line(&leaders, 3) {
+        writeln!(out, "{line}")?;
+    }
     writeln!(
         out,
         "wrote {rows} rows of {dim} state variables and the plots to {}",

@@ -213,20 +213,26 @@ fn integration_line(integration: &crate::commands::objective::Integration) -> St
         Some((accepted, rejected)) => format!("{accepted} accepted + {rejected} rejected steps, "),
         None => String::new(),
     };
-    let attempts: u64 = integration.step_leaders.iter().map(|(_, k)| k).sum();
-    let leaders: Vec<String> = integration
-        .step_leaders
-        .iter()
-        .take(3)
-        .map(|(name, k)| format!("{name} {:.0} %", 100.0 * *k as f64 / attempts.max(1) as f64))
-        .collect();
-    let set_by = if leaders.is_empty() {
-        String::new()
-    } else {
-        format!("; step size set by {}", leaders.join(", "))
-    };
+    let set_by = step_leaders_line(&integration.step_leaders, 3)
+        .map_or(String::new(), |line| format!("; {line}"));
     format!(
         "integration: {steps}{} derivative evaluations{set_by}",
         integration.evaluations
     )
+}
+
+/// `step size set by A 20 %, B 17 %, …`: the first `n` of ranked step leaders
+/// ([`runtime::simulation::Simulator::ranked_step_leaders`]) with their share of all step
+/// attempts; `None` when nothing was counted.
+pub fn step_leaders_line(leaders: &[(String, u64)], n: usize) -> Option<String> {
+    let attempts: u64 = leaders.iter().map(|(_, k)| k).sum();
+    if attempts == 0 {
+        return None;
+    }
+    let first: Vec<String> = leaders
+        .iter()
+        .take(n)
+        .map(|(name, k)| format!("{name} {:.0} %", 100.0 * *k as f64 / attempts as f64))
+        .collect();
+    Some(format!("step size set by {}", first.join(", ")))
 }

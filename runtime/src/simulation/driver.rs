@@ -184,6 +184,21 @@ impl Simulator {
         }
     }
 
+    /// [`Simulator::step_leaders`] by the model's state names, most attempts first, those
+    /// with none left out (empty when not counting).
+    pub fn ranked_step_leaders<M: Model + ?Sized>(&self, model: &M) -> Vec<(String, u64)> {
+        let mut ranked: Vec<(String, u64)> = self
+            .step_leaders()
+            .unwrap_or_default()
+            .iter()
+            .enumerate()
+            .filter(|&(_, &n)| n > 0)
+            .map(|(i, &n)| (model.state_name(i), n))
+            .collect();
+        ranked.sort_by_key(|&(_, n)| std::cmp::Reverse(n));
+        ranked
+    }
+
     /// The settings.
     pub fn settings(&self) -> &Settings {
         &self.settings
