@@ -15,7 +15,8 @@
 //!   ([`gait_target`]), else the initial posture's angles, mirrored left-right when the window
 //!   has an odd number of steps (the thesis's target is its initial posture, and three steps
 //!   from right toe-off end at left toe-off).
-//! * [`run_simulation`]: the simulation driver ([`runtime::simulation::simulate`]).
+//! * [`simulate_walk_observed`]: one walking simulation through the simulation driver
+//!   ([`runtime::simulation::Simulator`]), recorded for the objective.
 
 use anyhow::Context;
 use measured_motion::walking::{GaitSettings, Trial};
@@ -26,7 +27,7 @@ use runtime::musculoskeletal::{
     initial_state, standing_posture, ConstantStimulation, MusculoskeletalOde, Outputs, Stimulation,
 };
 use runtime::simulation::{
-    simulate, Method, Output, Row, Settings, SimulationError, SimulationStats, Simulator, Sink,
+    Method, Output, Row, Settings, SimulationError, Simulator, Sink, StepLeader,
 };
 use runtime::stimulation::THESIS_STRIDE;
 
@@ -240,16 +241,6 @@ pub fn gait_target(
     ))
 }
 
-/// Seam 3: one simulation, delivering `(t, x, outputs)` on the output grid.
-pub fn run_simulation<S: Sink<Outputs>>(
-    ode: &mut MusculoskeletalOde<'_>,
-    x: &mut [f64],
-    settings: &Settings,
-    sink: &mut S,
-) -> Result<SimulationStats, SimulationError> {
-    simulate(ode, x, settings, sink)
-}
-
 /// A walking simulation's trajectory, as [`simulate_walk`] returns it.
 pub struct Walk {
     pub trajectory: runtime::walking::Trajectory,
@@ -266,10 +257,8 @@ pub struct Integration {
     pub evaluations: u64,
     pub steps: Option<(usize, usize)>,
     /// When counted ([`simulate_walk_observed`]'s `count_step_leaders`): the state variables
-    /// whose weighted local error was the largest of a step attempt, with their number of
-    /// attempts, most first, those with none left out ([`Simulator::count_step_leaders`]):
-    /// what set the step size.
-    pub step_leaders: Vec<(String, u64)>,
+    /// that set the step size, most step attempts first ([`Simulator::ranked_step_leaders`]).
+    pub step_leaders: Vec<StepLeader>,
 }
 
 /// The sink of [`simulate_walk_observed`]: the objective's recorder, given the rows and the
@@ -417,7 +406,7 @@ pub fn simulate_walk_observed(
         observe_step,
     };
     let mut x = x0.to_vec();
-    // `runtime::simulation::simulate`, keeping the simulator for its step leaders.
+    // `runtime::simulation::simulate`, with the simulator kept for its step leaders.
     let mut simulator = match Simulator::new(runtime::integrate::Ode::dim(&ode), *settings) {
         Ok(simulator) => simulator,
         Err(e) => anyhow::bail!("invalid simulation settings: {e}"),

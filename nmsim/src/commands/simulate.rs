@@ -47,7 +47,7 @@ use runtime::musculoskeletal::{
 };
 use runtime::simulation::{
     state_variable_names, Method, Output, Row, Settings, SimulationError, SimulationStats,
-    Simulator,
+    Simulator, StepLeader,
 };
 use runtime::stimulation::{parse_table, THESIS_STRIDE};
 use runtime::system::{Energy, System};
@@ -619,7 +619,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         stats.evaluations,
         elapsed.as_secs_f64() * 1e6 / stats.evaluations.max(1) as f64
     )?;
-    if let Some(line) = crate::commands::walk::step_leaders_line(&leaders, 3) {
+    if let Some(line) = step_leaders_line(&leaders, 3) {
         writeln!(out, "{line}")?;
     }
     writeln!(
@@ -641,6 +641,21 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
+}
+
+/// `step size set by A 20 %, B 17 %, …`: the first `n` of a run's ranked step leaders
+/// ([`Simulator::ranked_step_leaders`]) with their shares of all step attempts; `None` when
+/// nothing was counted.
+pub fn step_leaders_line(leaders: &[StepLeader], n: usize) -> Option<String> {
+    if leaders.is_empty() {
+        return None;
+    }
+    let first: Vec<String> = leaders
+        .iter()
+        .take(n)
+        .map(|l| format!("{} {:.0} %", l.variable, 100.0 * l.share))
+        .collect();
+    Some(format!("step size set by {}", first.join(", ")))
 }
 
 fn create_dir(dir: &Path) -> anyhow::Result<()> {

@@ -2,6 +2,7 @@
 //! [`crate::walking::bundled::BUNDLED_WALK`]) and write its motion, forces, activations,
 //! figures and summary ([`crate::walking`]). Only parsing and formatting here.
 
+use super::simulate::step_leaders_line;
 use crate::walking::analysis::emg::{EmgSource, RajagopalEmg};
 use crate::walking::analysis::{self, AnalysisWindow, GaitEvents};
 use crate::walking::bundled::BUNDLED_WALK;
@@ -219,20 +220,4 @@ fn integration_line(integration: &crate::commands::objective::Integration) -> St
         "integration: {steps}{} derivative evaluations{set_by}",
         integration.evaluations
     )
-}
-
-/// `step size set by A 20 %, B 17 %, …`: the first `n` of ranked step leaders
-/// ([`runtime::simulation::Simulator::ranked_step_leaders`]) with their share of all step
-/// attempts; `None` when nothing was counted.
-pub fn step_leaders_line(leaders: &[(String, u64)], n: usize) -> Option<String> {
-    let attempts: u64 = leaders.iter().map(|(_, k)| k).sum();
-    if attempts == 0 {
-        return None;
-    }
-    let first: Vec<String> = leaders
-        .iter()
-        .take(n)
-        .map(|(name, k)| format!("{name} {:.0} %", 100.0 * *k as f64 / attempts as f64))
-        .collect();
-    Some(format!("step size set by {}", first.join(", ")))
 }

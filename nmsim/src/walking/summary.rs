@@ -114,19 +114,10 @@ pub fn analysis_summary(
 /// ([`crate::commands::objective::Integration::step_leaders`]), each with its number of step
 /// attempts and their share of all attempts.
 fn steps_set_by(rec: &WalkRecord, n: usize) -> Value {
-    let leaders = &rec.integration.step_leaders;
-    let attempts: u64 = leaders.iter().map(|(_, k)| k).sum();
-    Value::Array(
-        leaders
-            .iter()
-            .take(n)
-            .map(|(variable, k)| {
-                json!({
-                    "variable": variable,
-                    "attempts": k,
-                    "share": *k as f64 / attempts.max(1) as f64,
-                })
-            })
-            .collect(),
-    )
+    rec.integration
+        .step_leaders
+        .iter()
+        .take(n)
+        .map(|l| json!({"variable": l.variable, "attempts": l.attempts, "share": l.share}))
+        .collect()
 }

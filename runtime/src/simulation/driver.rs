@@ -5,7 +5,7 @@ use std::ops::ControlFlow;
 
 use crate::integrate::{DormandPrince, IntegrateError, IntegrationStats, Ode, Rk4, RosenbrockW};
 
-use super::error::{SimulationError, SimulationStats};
+use super::error::{SimulationError, SimulationStats, StepLeader};
 use super::grid::OutputGrid;
 use super::guard::Guarded;
 use super::model::Model;
@@ -184,18 +184,22 @@ impl Simulator {
         }
     }
 
-    /// [`Simulator::step_leaders`] by the model's state names, most attempts first, those
-    /// with none left out (empty when not counting).
-    pub fn ranked_step_leaders<M: Model + ?Sized>(&self, model: &M) -> Vec<(String, u64)> {
-        let mut ranked: Vec<(String, u64)> = self
-            .step_leaders()
-            .unwrap_or_default()
+    /// [`Simulator::step_leaders`] by the model's state names with their shares of all step
+    /// attempts, most attempts first, those with none left out (empty when not counting).
+    pub fn ranked_step_leaders<M: Model + ?Sized>(&self, model: &M) -> Vec<StepLeader> {
+        let counts = self.step_leaders().unwrap_or_default();
+        let total: u64 = counts.iter().sum();
+        let mut ranked: Vec<StepLeader> = counts
             .iter()
             .enumerate()
             .filter(|&(_, &n)| n > 0)
-            .map(|(i, &n)| (model.state_name(i), n))
+            .map(|(i, &n)| StepLeader {
+                variable: model.state_name(i),
+                attempts: n,
+                share: n as f64 / total as f64,
+            })
             .collect();
-        ranked.sort_by_key(|&(_, n)| std::cmp::Reverse(n));
+        ranked.sort_by_key(|l| std::cmp::Reverse(l.attempts));
         ranked
     }
 

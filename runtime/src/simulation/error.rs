@@ -92,3 +92,15 @@ pub struct SimulationStats {
     /// Time of the last row (s).
     pub t_end: f64,
 }
+
+/// One state variable's part in setting a run's step size
+/// ([`crate::simulation::Simulator::ranked_step_leaders`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepLeader {
+    /// The state variable ([`crate::simulation::Model::state_name`]).
+    pub variable: String,
+    /// Step attempts, accepted or rejected, whose largest weighted local error was in it.
+    pub attempts: u64,
+    /// `attempts` over all the run's step attempts.
+    pub share: f64,
+}

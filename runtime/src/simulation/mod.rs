@@ -106,7 +106,7 @@ mod model;
 mod settings;
 
 pub use driver::{fastest_variables, simulate, Row, Simulator, Sink};
-pub use error::{SimulationError, SimulationStats};
+pub use error::{SimulationError, SimulationStats, StepLeader};
 pub use grid::OutputGrid;
 pub use model::{state_variable_name, state_variable_names, Model};
 pub use settings::{Method, Output, Settings};
